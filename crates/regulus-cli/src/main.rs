@@ -1,0 +1,37 @@
+//! The `regulus` command: parses flags and config files, calls the library, prints results.
+
+mod envs;
+mod files;
+mod plot;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// regulus — controllers for physical plants: reinforcement learning side by side with
+/// optimal control.
+#[derive(Parser)]
+#[command(name = "regulus", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List every registered env with its spaces, horizon and description.
+    Envs(envs::EnvsArgs),
+    /// Run a policy in an env and write the trajectory as CSV and/or a plot.
+    Simulate(simulate::SimulateArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Envs(args) => envs::run(args),
+        Command::Simulate(args) => simulate::run(args),
+    };
+    if let Err(err) = result {
+        eprintln!("error: {err:#}");
+        std::process::exit(2);
+    }
+}

@@ -1,0 +1,107 @@
+//! `regulus simulate`: run a policy in an env, write the trajectory as CSV and a plot.
+
+use crate::{files, plot};
+use anyhow::{bail, Context, Result};
+use regulus::agent::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
+use regulus::env::{make_with_config, Env, ResetOptions};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Flags of `regulus simulate`.
+#[derive(clap::Args)]
+pub struct SimulateArgs {
+    /// Env id (see `regulus envs`).
+    #[arg(long)]
+    env: String,
+    /// Policy: `zero` (action 0) or `random` (uniform over the action space).
+    #[arg(long, default_value = "random")]
+    policy: String,
+    /// Most steps to run [default: the env's horizon]; the run also stops when the episode ends.
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Seed of the env's and the policy's generators.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Exact initial plant state, comma-separated in the plant's state order (raw state).
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
+    init: Option<Vec<f64>>,
+    /// TOML file with env overrides (`dt`, `integrator`, `[plant]`, `[task]`).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Write the trajectory here as CSV.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Draw the states and the action over time (PNG or SVG, by extension).
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+/// Builds the env of `--env` with the overrides of `--config`.
+pub fn build_env(id: &str, config: Option<&PathBuf>) -> Result<Box<dyn Env>> {
+    let text = match config {
+        Some(path) => std::fs::read_to_string(path)
+            .with_context(|| format!("could not read the config file {}", path.display()))?,
+        None => String::new(),
+    };
+    Ok(make_with_config(id, &text)?)
+}
+
+fn build_policy(name: &str, env: &dyn Env, seed: u64) -> Result<Box<dyn Policy>> {
+    match name {
+        "zero" => Ok(Box::new(ZeroPolicy)),
+        "random" => Ok(Box::new(RandomPolicy::new(env.action_space().clone(), seed))),
+        other => bail!("unknown policy `{other}`; choose one of: zero, random"),
+    }
+}
+
+/// The CSV text of a trajectory: `step,t,<states>,<actions>,reward,terminated,truncated`.
+pub fn trajectory_csv(env: &dyn Env, trajectory: &Trajectory) -> String {
+    let mut out = String::from("step,t");
+    for name in env.state_names().iter().chain(env.action_names().iter()) {
+        out.push(',');
+        out.push_str(name);
+    }
+    out.push_str(",reward,terminated,truncated\n");
+    for s in &trajectory.steps {
+        let _ = write!(out, "{},{}", s.step, s.time);
+        for v in s.state.iter().chain(&s.action) {
+            let _ = write!(out, ",{v}");
+        }
+        let _ = writeln!(out, ",{},{},{}", s.reward, s.terminated, s.truncated);
+    }
+    out
+}
+
+/// Runs `regulus simulate`.
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let mut env = build_env(&args.env, args.config.as_ref())?;
+    let steps = args.steps.or(env.max_episode_steps()).unwrap_or(1000);
+    if steps == 0 {
+        bail!("--steps 0 runs nothing; give at least 1");
+    }
+    let options = ResetOptions { state: args.init.clone() };
+    let mut policy = build_policy(&args.policy, env.as_ref(), args.seed)?;
+    let trajectory = rollout(env.as_mut(), policy.as_mut(), steps, Some(args.seed), &options)?;
+    if let Some(path) = &args.out {
+        files::write_atomic(path, trajectory_csv(env.as_ref(), &trajectory).as_bytes())?;
+        eprintln!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        let title = format!("{} — policy {}", args.env, policy.name());
+        plot::trajectory(path, &title, env.as_ref(), &trajectory)?;
+        eprintln!("wrote {}", path.display());
+    }
+    let last = trajectory.steps.last();
+    println!(
+        "{}: {} steps, total reward {:.4}, {}",
+        args.env,
+        trajectory.steps.len(),
+        trajectory.total_reward(),
+        match last {
+            Some(s) if s.terminated => "terminated",
+            Some(s) if s.truncated => "truncated (time limit)",
+            _ => "stopped at --steps",
+        }
+    );
+    Ok(())
+}

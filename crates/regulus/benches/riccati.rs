@@ -1,0 +1,2 @@
+//! Riccati benchmark (placeholder until the solvers land).
+fn main() {}

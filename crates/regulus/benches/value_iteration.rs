@@ -1,0 +1,2 @@
+//! Value-iteration benchmark (placeholder until the MDP solvers land).
+fn main() {}

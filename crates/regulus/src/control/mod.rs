@@ -1,0 +1,1 @@
+//! Optimal control: linearization, Riccati equations, LQR and the hybrid LQR + RL controller.

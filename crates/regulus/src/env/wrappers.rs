@@ -1,0 +1,426 @@
+//! Wrappers that change an env's episode length, reward, actions or observations, as
+//! Gymnasium's wrappers do. Each owns the env it wraps (`Box<dyn Env>`) and passes through
+//! everything it does not change.
+
+use super::{Action, Env, EnvError, Info, ResetOptions, Space, Step, Task};
+use crate::plant::Plant;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rand_pcg::Pcg64Mcg;
+
+/// Generates the pass-through methods a wrapper does not override.
+macro_rules! delegate {
+    ($($method:ident),* $(,)?) => { $( delegate!(@one $method); )* };
+    (@one id) => { fn id(&self) -> &str { self.inner.id() } };
+    (@one observation_space) => { fn observation_space(&self) -> &Space { self.inner.observation_space() } };
+    (@one action_space) => { fn action_space(&self) -> &Space { self.inner.action_space() } };
+    (@one observation) => { fn observation(&self) -> &[f64] { self.inner.observation() } };
+    (@one state) => { fn state(&self) -> &[f64] { self.inner.state() } };
+    (@one state_names) => { fn state_names(&self) -> Vec<&'static str> { self.inner.state_names() } };
+    (@one action_names) => { fn action_names(&self) -> Vec<&'static str> { self.inner.action_names() } };
+    (@one applied_action) => { fn applied_action(&self) -> &[f64] { self.inner.applied_action() } };
+    (@one dt) => { fn dt(&self) -> f64 { self.inner.dt() } };
+    (@one max_episode_steps) => { fn max_episode_steps(&self) -> Option<usize> { self.inner.max_episode_steps() } };
+    (@one plant) => { fn plant(&self) -> Option<&dyn Plant> { self.inner.plant() } };
+    (@one task) => { fn task(&self) -> Option<&Task> { self.inner.task() } };
+}
+
+/// Truncates episodes after `max_steps` steps (Gymnasium's `TimeLimit`: `truncated` is set on
+/// the step that reaches the limit, even if that step also terminates).
+pub struct TimeLimit {
+    inner: Box<dyn Env>,
+    max_steps: usize,
+    elapsed: usize,
+}
+
+impl TimeLimit {
+    /// Wraps `inner` with a limit of `max_steps` (≥ 1) steps.
+    pub fn new(inner: Box<dyn Env>, max_steps: usize) -> Result<Self, EnvError> {
+        if max_steps == 0 {
+            return Err(EnvError::InvalidConfig("the time limit must be at least 1 step".into()));
+        }
+        Ok(Self { inner, max_steps, elapsed: 0 })
+    }
+}
+
+impl Env for TimeLimit {
+    delegate!(
+        id,
+        observation_space,
+        action_space,
+        observation,
+        state,
+        state_names,
+        action_names,
+        applied_action,
+        dt,
+        plant,
+        task
+    );
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        self.elapsed = 0;
+        self.inner.reset(seed, options)
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let mut step = self.inner.step(action)?;
+        self.elapsed += 1;
+        if self.elapsed >= self.max_steps {
+            step.truncated = true;
+        }
+        Ok(step)
+    }
+    fn max_episode_steps(&self) -> Option<usize> {
+        Some(self.max_steps)
+    }
+}
+
+/// Affine reward transform r′ = scale · (r + offset).
+pub struct RewardTransform {
+    inner: Box<dyn Env>,
+    offset: f64,
+    scale: f64,
+}
+
+impl RewardTransform {
+    /// Wraps `inner`; `offset` and `scale` must be finite and `scale` non-zero.
+    pub fn new(inner: Box<dyn Env>, offset: f64, scale: f64) -> Result<Self, EnvError> {
+        if !offset.is_finite() || !scale.is_finite() || scale == 0.0 {
+            return Err(EnvError::InvalidConfig(format!(
+                "reward offset {offset} and scale {scale} must be finite and the scale non-zero"
+            )));
+        }
+        Ok(Self { inner, offset, scale })
+    }
+}
+
+impl Env for RewardTransform {
+    delegate!(
+        id,
+        observation_space,
+        action_space,
+        observation,
+        state,
+        state_names,
+        action_names,
+        applied_action,
+        dt,
+        max_episode_steps,
+        plant,
+        task
+    );
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        self.inner.reset(seed, options)
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let mut step = self.inner.step(action)?;
+        step.reward = self.scale * (step.reward + self.offset);
+        Ok(step)
+    }
+}
+
+/// A potential function Φ of the raw plant state.
+pub type Potential = Box<dyn Fn(&[f64]) -> f64 + Send>;
+
+/// Potential-based reward shaping F = γΦ(s′) − Φ(s) (thesis eq. 2.14, Ng et al. 1999), which
+/// leaves the optimal policy unchanged. Φ of a terminal state is taken as 0, as the
+/// invariance proof for episodic tasks requires.
+pub struct PotentialShaping {
+    inner: Box<dyn Env>,
+    potential: Potential,
+    gamma: f64,
+    last: f64,
+}
+
+impl PotentialShaping {
+    /// Wraps `inner` with the potential `potential` (of the raw state) and discount `gamma`.
+    pub fn new(inner: Box<dyn Env>, potential: Potential, gamma: f64) -> Result<Self, EnvError> {
+        if !(0.0..=1.0).contains(&gamma) {
+            return Err(EnvError::InvalidConfig(format!("shaping gamma {gamma} must lie in [0, 1]")));
+        }
+        Ok(Self { inner, potential, gamma, last: 0.0 })
+    }
+}
+
+impl Env for PotentialShaping {
+    delegate!(
+        id,
+        observation_space,
+        action_space,
+        observation,
+        state,
+        state_names,
+        action_names,
+        applied_action,
+        dt,
+        max_episode_steps,
+        plant,
+        task
+    );
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        self.inner.reset(seed, options)?;
+        self.last = (self.potential)(self.inner.state());
+        Ok((self.inner.observation(), Info::default()))
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let step = self.inner.step(action)?;
+        let (reward, terminated, truncated, info) = (step.reward, step.terminated, step.truncated, step.info);
+        let phi = if terminated { 0.0 } else { (self.potential)(self.inner.state()) };
+        let shaped = reward + self.gamma * phi - self.last;
+        self.last = phi;
+        Ok(Step { obs: self.inner.observation(), reward: shaped, terminated, truncated, info })
+    }
+}
+
+/// Turns a `Box` action space into `Discrete(kᵐ)`: `k` evenly spaced values per coordinate
+/// between its bounds, combined in row-major order (the last coordinate varies fastest). For
+/// the thesis's DQN on the pendulum, k = 21 over ±5 N·m gives its 0.5 N·m step.
+pub struct DiscretizeActions {
+    inner: Box<dyn Env>,
+    levels: Vec<Vec<f64>>,
+    space: Space,
+    buffer: Vec<f64>,
+}
+
+impl DiscretizeActions {
+    /// Wraps `inner`, whose action space must be a bounded `Box`; `k` ≥ 2.
+    pub fn new(inner: Box<dyn Env>, k: usize) -> Result<Self, EnvError> {
+        let Space::Box { low, high } = inner.action_space().clone() else {
+            return Err(EnvError::InvalidConfig("only a Box action space can be discretized".into()));
+        };
+        if k < 2 {
+            return Err(EnvError::InvalidConfig(format!("{k} action levels: use at least 2")));
+        }
+        if low.iter().chain(&high).any(|b| !b.is_finite()) {
+            return Err(EnvError::InvalidConfig("the action space must be bounded to discretize it".into()));
+        }
+        let levels: Vec<Vec<f64>> = low
+            .iter()
+            .zip(&high)
+            .map(|(lo, hi)| (0..k).map(|i| lo + (hi - lo) * i as f64 / (k - 1) as f64).collect())
+            .collect();
+        let n = k.checked_pow(levels.len() as u32).filter(|n| *n <= 1 << 20).ok_or_else(|| {
+            EnvError::InvalidConfig(format!("{k}^{} discrete actions are too many", levels.len()))
+        })?;
+        let dim = levels.len();
+        Ok(Self { inner, levels, space: Space::Discrete { n }, buffer: vec![0.0; dim] })
+    }
+
+    /// The continuous action that the discrete action `index` stands for.
+    pub fn continuous_action(&self, index: usize) -> Vec<f64> {
+        let mut out = vec![0.0; self.levels.len()];
+        self.decode(index, &mut out);
+        out
+    }
+
+    fn decode(&self, mut index: usize, out: &mut [f64]) {
+        for (o, levels) in out.iter_mut().zip(&self.levels).rev() {
+            *o = levels[index % levels.len()];
+            index /= levels.len();
+        }
+    }
+}
+
+impl Env for DiscretizeActions {
+    delegate!(
+        id,
+        observation_space,
+        observation,
+        state,
+        state_names,
+        action_names,
+        applied_action,
+        dt,
+        max_episode_steps,
+        plant,
+        task
+    );
+    fn action_space(&self) -> &Space {
+        &self.space
+    }
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        self.inner.reset(seed, options)
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let Space::Discrete { n } = self.space else { unreachable!("constructed as Discrete") };
+        let index = match action {
+            Action::Discrete(i) if i < n => i,
+            Action::Discrete(i) => {
+                return Err(EnvError::InvalidAction(format!("action {i} is outside Discrete({n})")))
+            }
+            Action::Continuous(_) => {
+                return Err(EnvError::InvalidAction(format!("this env takes a discrete action in 0..{n}")))
+            }
+        };
+        let mut buffer = std::mem::take(&mut self.buffer);
+        self.decode(index, &mut buffer);
+        let result = self
+            .inner
+            .step(Action::Continuous(&buffer))
+            .map(|s| (s.reward, s.terminated, s.truncated, s.info));
+        self.buffer = buffer;
+        let (reward, terminated, truncated, info) = result?;
+        Ok(Step { obs: self.inner.observation(), reward, terminated, truncated, info })
+    }
+}
+
+/// Adds zero-mean Gaussian noise to every observation (a partially observable env, slides
+/// "POMDPs"). The noise generator is re-seeded from the reset seed, so noisy runs repeat.
+pub struct ObservationNoise {
+    inner: Box<dyn Env>,
+    noise: Vec<Normal<f64>>,
+    rng: Pcg64Mcg,
+    buffer: Vec<f64>,
+}
+
+impl ObservationNoise {
+    /// Wraps `inner` with per-coordinate standard deviations `std` (one value, or one per
+    /// observation coordinate).
+    pub fn new(inner: Box<dyn Env>, std: &[f64]) -> Result<Self, EnvError> {
+        let dim = inner.observation_space().dim();
+        let std: Vec<f64> = match std.len() {
+            1 => vec![std[0]; dim],
+            n if n == dim => std.to_vec(),
+            n => {
+                return Err(EnvError::InvalidConfig(format!(
+                    "{n} noise levels for a {dim}-dimensional observation: give 1 or {dim}"
+                )))
+            }
+        };
+        let noise = std
+            .iter()
+            .map(|s| {
+                let invalid = || {
+                    EnvError::InvalidConfig(format!("noise standard deviation {s} must be finite and ≥ 0"))
+                };
+                if !(s.is_finite() && *s >= 0.0) {
+                    return Err(invalid());
+                }
+                Normal::new(0.0, *s).map_err(|_| invalid())
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { inner, noise, rng: Pcg64Mcg::seed_from_u64(0x5eed), buffer: vec![0.0; dim] })
+    }
+
+    fn corrupt(&mut self) {
+        for ((b, o), n) in self.buffer.iter_mut().zip(self.inner.observation()).zip(&self.noise) {
+            *b = o + n.sample(&mut self.rng);
+        }
+    }
+}
+
+impl Env for ObservationNoise {
+    delegate!(
+        id,
+        observation_space,
+        action_space,
+        state,
+        state_names,
+        action_names,
+        applied_action,
+        dt,
+        max_episode_steps,
+        plant,
+        task
+    );
+    fn observation(&self) -> &[f64] {
+        &self.buffer
+    }
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        if let Some(seed) = seed {
+            // Decorrelate from the env's own generator, which gets the same seed.
+            self.rng = Pcg64Mcg::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        }
+        let (_, info) = self.inner.reset(seed, options)?;
+        self.corrupt();
+        Ok((&self.buffer, info))
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let s = self.inner.step(action)?;
+        let (reward, terminated, truncated, info) = (s.reward, s.terminated, s.truncated, s.info);
+        self.corrupt();
+        Ok(Step { obs: &self.buffer, reward, terminated, truncated, info })
+    }
+}
+
+/// Normalizes observations by a running mean and variance (Gymnasium's
+/// `NormalizeObservation`): o′ = (o − μ) / √(σ² + ε), with the statistics updated from every
+/// observation seen while `training` is on.
+pub struct NormalizeObservation {
+    inner: Box<dyn Env>,
+    mean: Vec<f64>,
+    var: Vec<f64>,
+    count: f64,
+    epsilon: f64,
+    /// Whether new observations update the statistics (turn off for evaluation).
+    pub training: bool,
+    buffer: Vec<f64>,
+}
+
+impl NormalizeObservation {
+    /// Wraps `inner` with ε = 1e-8.
+    pub fn new(inner: Box<dyn Env>) -> Self {
+        let dim = inner.observation_space().dim();
+        Self {
+            inner,
+            mean: vec![0.0; dim],
+            var: vec![1.0; dim],
+            // Gymnasium's RunningMeanStd starts with a pseudo-count of 1e-4.
+            count: 1e-4,
+            epsilon: 1e-8,
+            training: true,
+            buffer: vec![0.0; dim],
+        }
+    }
+
+    /// The running mean and variance.
+    pub fn statistics(&self) -> (&[f64], &[f64]) {
+        (&self.mean, &self.var)
+    }
+
+    fn normalize(&mut self) {
+        let obs = self.inner.observation();
+        if self.training {
+            // Chan et al.'s parallel update with a batch of one, as RunningMeanStd does.
+            let total = self.count + 1.0;
+            for ((mean, var), o) in self.mean.iter_mut().zip(&mut self.var).zip(obs) {
+                let delta = o - *mean;
+                *mean += delta / total;
+                *var = (*var * self.count + delta * delta * self.count / total) / total;
+            }
+            self.count = total;
+        }
+        for (((b, o), mean), var) in self.buffer.iter_mut().zip(obs).zip(&self.mean).zip(&self.var) {
+            *b = (o - mean) / (var + self.epsilon).sqrt();
+        }
+    }
+}
+
+impl Env for NormalizeObservation {
+    delegate!(
+        id,
+        observation_space,
+        action_space,
+        state,
+        state_names,
+        action_names,
+        applied_action,
+        dt,
+        max_episode_steps,
+        plant,
+        task
+    );
+    fn observation(&self) -> &[f64] {
+        &self.buffer
+    }
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        let (_, info) = self.inner.reset(seed, options)?;
+        self.normalize();
+        Ok((&self.buffer, info))
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let s = self.inner.step(action)?;
+        let (reward, terminated, truncated, info) = (s.reward, s.terminated, s.truncated, s.info);
+        self.normalize();
+        Ok(Step { obs: &self.buffer, reward, terminated, truncated, info })
+    }
+}
