@@ -2,6 +2,7 @@
 
 mod envs;
 mod files;
+mod lqr;
 mod plot;
 mod simulate;
 
@@ -20,6 +21,8 @@ struct Cli {
 enum Command {
     /// List every registered env with its spaces, horizon and description.
     Envs(envs::EnvsArgs),
+    /// Design an LQR for an env's plant: K, P, closed-loop eigenvalues, residual.
+    Lqr(lqr::LqrArgs),
     /// Run a policy in an env and write the trajectory as CSV and/or a plot.
     Simulate(simulate::SimulateArgs),
 }
@@ -28,6 +31,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Envs(args) => envs::run(args),
+        Command::Lqr(args) => lqr::run(args),
         Command::Simulate(args) => simulate::run(args),
     };
     if let Err(err) = result {

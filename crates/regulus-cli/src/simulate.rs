@@ -3,6 +3,7 @@
 use crate::{files, plot};
 use anyhow::{bail, Context, Result};
 use regulus::agent::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
+use regulus::control::{Lqr, LqrPolicy};
 use regulus::env::{make_with_config, Env, ResetOptions};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -13,9 +14,12 @@ pub struct SimulateArgs {
     /// Env id (see `regulus envs`).
     #[arg(long)]
     env: String,
-    /// Policy: `zero` (action 0) or `random` (uniform over the action space).
+    /// Policy: `zero` (action 0), `random` (uniform over the action space) or `lqr`.
     #[arg(long, default_value = "random")]
     policy: String,
+    /// With `--policy lqr`: the discrete design (DARE at the env's Δt) instead of the continuous one.
+    #[arg(long)]
+    discrete: bool,
     /// Most steps to run [default: the env's horizon]; the run also stops when the episode ends.
     #[arg(long)]
     steps: Option<usize>,
@@ -46,11 +50,23 @@ pub fn build_env(id: &str, config: Option<&PathBuf>) -> Result<Box<dyn Env>> {
     Ok(make_with_config(id, &text)?)
 }
 
-fn build_policy(name: &str, env: &dyn Env, seed: u64) -> Result<Box<dyn Policy>> {
+fn build_policy(name: &str, env: &dyn Env, seed: u64, discrete: bool) -> Result<Box<dyn Policy>> {
     match name {
         "zero" => Ok(Box::new(ZeroPolicy)),
         "random" => Ok(Box::new(RandomPolicy::new(env.action_space().clone(), seed))),
-        other => bail!("unknown policy `{other}`; choose one of: zero, random"),
+        "lqr" => {
+            let design = crate::lqr::design(discrete, None, env.dt());
+            let lqr = Lqr::for_env(env, None, None, design)?;
+            let radius = lqr.sampled_spectral_radius(env.dt());
+            if radius >= 1.0 {
+                eprintln!(
+                    "warning: this LQR is unstable when sampled at dt = {} s (spectral radius {radius:.3}); try --discrete",
+                    env.dt()
+                );
+            }
+            Ok(Box::new(LqrPolicy::new(&lqr, env.plant().expect("Lqr::for_env checked the plant"))))
+        }
+        other => bail!("unknown policy `{other}`; choose one of: zero, random, lqr"),
     }
 }
 
@@ -80,7 +96,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         bail!("--steps 0 runs nothing; give at least 1");
     }
     let options = ResetOptions { state: args.init.clone() };
-    let mut policy = build_policy(&args.policy, env.as_ref(), args.seed)?;
+    let mut policy = build_policy(&args.policy, env.as_ref(), args.seed, args.discrete)?;
     let trajectory = rollout(env.as_mut(), policy.as_mut(), steps, Some(args.seed), &options)?;
     if let Some(path) = &args.out {
         files::write_atomic(path, trajectory_csv(env.as_ref(), &trajectory).as_bytes())?;

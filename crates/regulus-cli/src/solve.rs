@@ -1,0 +1,529 @@
+//! `regulus solve`: solve a finite MDP (the slides' gridworld or a file) and print V* and π*.
+//!
+//! ```text
+//! regulus solve --mdp gridworld|FILE --method vi|pi|lp|q-learning|sarsa
+//!               [--iterations K] [--noise 0.2] [--gamma 0.9] [--json]
+//! ```
+//!
+//! A gridworld prints as the slides draw it: a value grid with the slides' row numbers (0 at the
+//! bottom) and column numbers, then the policy as arrows (exits show their reward). With
+//! `--json`: `values` and `policy` are lists of rows, top row first, `null` for obstacles; for a
+//! graph MDP they are lists with one entry per state (`null` policy at terminal states).
+//!
+//! The formatting functions below take plain data, not library types, so they are unit-tested
+//! on their own.
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use regulus::mdp::graph::GraphMdp;
+use regulus::mdp::gridworld::{arrow, Cell, Gridworld, GridworldConfig};
+use regulus::mdp::lp::solve_lp;
+use regulus::mdp::policy_iteration::{policy_iteration, PolicyIterationConfig};
+use regulus::mdp::tabular::{q_learning, sarsa, Exploration, TabularConfig};
+use regulus::mdp::value_iteration::{value_iteration, ValueIterationConfig};
+use regulus::mdp::{Mdp, Solution};
+use serde_json::{json, Value};
+
+/// Solve a finite MDP and print its values and policy.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SolveArgs {
+    /// `gridworld` (the slides' 4×4 gridworld) or a file: a graph MDP (`.csv` adjacency
+    /// matrix, or `.toml` with a `matrix`), or a gridworld (`.toml` with a `map`, or a `.txt`
+    /// text map: `#` obstacle, `+`/`-` exits, `S` start, `.` free).
+    #[arg(long, default_value = "gridworld")]
+    pub mdp: String,
+
+    /// Solver: value iteration, policy iteration, the linear program, Q-learning or SARSA.
+    #[arg(long, value_enum, default_value_t = Method::Vi)]
+    pub method: Method,
+
+    /// vi: run exactly K sweeps from V = 0 (iteration 1 is the first sweep); pi: at most K
+    /// evaluate-improve rounds; q-learning/sarsa: K episodes [default: until converged; 40000
+    /// episodes].
+    #[arg(long, value_name = "K")]
+    pub iterations: Option<usize>,
+
+    /// Gridworld noise: the probability of slipping to one of the two orthogonal moves
+    /// [default: 0.2, or the file's].
+    #[arg(long, allow_negative_numbers = true)]
+    pub noise: Option<f64>,
+
+    /// Discount factor γ in [0, 1) [default: 0.9, or the file's].
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma: Option<f64>,
+
+    /// Gridworld reward of every move [default: 0, or the file's].
+    #[arg(long, allow_negative_numbers = true)]
+    pub living_reward: Option<f64>,
+
+    /// Value iteration stops when successive sweeps differ by less than this.
+    #[arg(long, default_value_t = 1e-10, allow_negative_numbers = true)]
+    pub epsilon: f64,
+
+    /// Exploration of q-learning/sarsa.
+    #[arg(long, value_enum, default_value_t = ExplorationKind::EpsilonGreedy)]
+    pub exploration: ExplorationKind,
+
+    /// Seed of q-learning/sarsa.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+
+    /// Print JSON (`values`, `policy`, `iterations`, …) instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The solvers `regulus solve` offers.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// Value iteration.
+    Vi,
+    /// Policy iteration (exact evaluation by a linear solve).
+    Pi,
+    /// The linear program.
+    Lp,
+    /// Tabular Q-learning.
+    #[value(name = "q-learning")]
+    QLearning,
+    /// Tabular SARSA.
+    Sarsa,
+}
+
+impl Method {
+    fn cli_name(self) -> &'static str {
+        match self {
+            Method::Vi => "vi",
+            Method::Pi => "pi",
+            Method::Lp => "lp",
+            Method::QLearning => "q-learning",
+            Method::Sarsa => "sarsa",
+        }
+    }
+
+    fn title(self) -> &'static str {
+        match self {
+            Method::Vi => "Value iteration",
+            Method::Pi => "Policy iteration",
+            Method::Lp => "Linear program",
+            Method::QLearning => "Q-learning",
+            Method::Sarsa => "SARSA",
+        }
+    }
+}
+
+/// Exploration rules of the tabular learners.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExplorationKind {
+    /// ε-greedy, ε decaying from 1 to 0.01.
+    EpsilonGreedy,
+    /// Boltzmann, temperature decaying from 1 to 0.005.
+    Boltzmann,
+}
+
+/// The problem being solved.
+enum Problem {
+    Grid(Gridworld),
+    Graph(GraphMdp),
+}
+
+impl Problem {
+    fn mdp(&self) -> &Mdp {
+        match self {
+            Problem::Grid(g) => g.mdp(),
+            Problem::Graph(g) => g.mdp(),
+        }
+    }
+}
+
+/// What a solver run produced, whatever the solver.
+struct Outcome {
+    solution: Solution,
+    /// Sweeps, rounds or episodes (none for the LP).
+    iterations: Option<usize>,
+    converged: Option<bool>,
+}
+
+/// Runs `regulus solve`.
+pub fn run(args: &SolveArgs) -> Result<()> {
+    let problem = load(args)?;
+    let outcome = solve(args, problem.mdp())?;
+    if args.json {
+        let value = match &problem {
+            Problem::Grid(g) => {
+                // JSON carries action names ("up", "exit"), not the arrows of the tables.
+                let values = g.value_grid(&outcome.solution.values);
+                let policy = g.policy_grid(&outcome.solution);
+                let mut v = gridworld_json(&values, &policy, outcome.iterations);
+                v["noise"] = json!(g.config().noise);
+                v
+            }
+            Problem::Graph(g) => {
+                let mdp = g.mdp();
+                let names: Vec<String> = (0..g.n_nodes()).map(|i| g.name(i).to_string()).collect();
+                let policy: Vec<Option<String>> = (0..mdp.n_states())
+                    .map(|s| outcome.solution.action_name(mdp, s).map(str::to_string))
+                    .collect();
+                let path: Vec<String> =
+                    g.greedy_path(&outcome.solution).iter().map(|&i| names[i].clone()).collect();
+                let mut v = graph_json(&names, &outcome.solution.values, &policy, outcome.iterations);
+                v["path"] = json!(path);
+                v
+            }
+        };
+        let mut value = value;
+        value["mdp"] = json!(args.mdp);
+        value["method"] = json!(args.method.cli_name());
+        value["gamma"] = json!(problem.mdp().gamma());
+        value["converged"] = json!(outcome.converged);
+        println!("{}", serde_json::to_string_pretty(&value)?);
+        return Ok(());
+    }
+
+    let gamma = problem.mdp().gamma();
+    let after = match (outcome.iterations, args.method, outcome.converged) {
+        (None, _, _) => "optimal values".to_string(),
+        (Some(k), Method::QLearning | Method::Sarsa, _) => format!("values after {k} episodes"),
+        (Some(k), Method::Pi, Some(true)) => format!("values after {k} rounds (converged)"),
+        (Some(k), Method::Pi, _) => format!("values after {k} rounds"),
+        (Some(k), _, Some(true)) if args.iterations.is_none() => {
+            format!("values after {k} iterations (converged)")
+        }
+        (Some(k), _, _) => format!("values after {} iteration{}", k, if k == 1 { "" } else { "s" }),
+    };
+    match &problem {
+        Problem::Grid(g) => {
+            println!(
+                "{} on {}: noise = {}, γ = {}: {after}\n",
+                args.method.title(),
+                args.mdp,
+                g.config().noise,
+                gamma
+            );
+            print!("{}", format_grid(&value_cells(&g.value_grid(&outcome.solution.values))));
+            println!("\nPolicy\n");
+            print!("{}", format_grid(&policy_labels(g, &outcome.solution)));
+        }
+        Problem::Graph(g) => {
+            println!("{} on {}: γ = {gamma}: {after}\n", args.method.title(), args.mdp);
+            let mdp = g.mdp();
+            let rows: Vec<(String, f64, Option<String>)> = (0..mdp.n_states())
+                .map(|s| {
+                    (
+                        g.name(s).to_string(),
+                        outcome.solution.values[s],
+                        outcome.solution.action_name(mdp, s).map(str::to_string),
+                    )
+                })
+                .collect();
+            print!("{}", format_state_table(&rows));
+            let path: Vec<&str> = g.greedy_path(&outcome.solution).iter().map(|&i| g.name(i)).collect();
+            println!("\npath from the start: {}", path.join(" → "));
+        }
+    }
+    Ok(())
+}
+
+fn load(args: &SolveArgs) -> Result<Problem> {
+    let grid_from = |mut config: GridworldConfig| -> Result<Problem> {
+        if let Some(noise) = args.noise {
+            config.noise = noise;
+        }
+        if let Some(gamma) = args.gamma {
+            config.gamma = gamma;
+        }
+        if let Some(r) = args.living_reward {
+            config.living_reward = r;
+        }
+        Ok(Problem::Grid(Gridworld::new(&config)?))
+    };
+    if args.mdp == "gridworld" {
+        return grid_from(GridworldConfig::default());
+    }
+    let path = Path::new(&args.mdp);
+    if !path.exists() {
+        bail!(
+            "--mdp {}: no such file; give `gridworld` or a .csv/.toml graph MDP or a .toml/.txt gridworld",
+            args.mdp
+        );
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", args.mdp))?;
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let is_grid = match extension {
+        "txt" | "map" => true,
+        "toml" => {
+            let table: toml::Table =
+                text.parse().with_context(|| format!("{} is not valid TOML", args.mdp))?;
+            match (table.contains_key("map"), table.contains_key("matrix")) {
+                (true, false) => true,
+                (false, true) => false,
+                _ => {
+                    bail!("{}: a TOML MDP has either `map` (a gridworld) or `matrix` (a graph MDP)", args.mdp)
+                }
+            }
+        }
+        "csv" => false,
+        _ => bail!(
+            "--mdp {}: unknown file type; use .csv or .toml for a graph MDP, .toml or .txt for a gridworld",
+            args.mdp
+        ),
+    };
+    if is_grid {
+        let config = if extension == "toml" {
+            toml::from_str::<GridworldConfig>(&text).with_context(|| format!("reading {}", args.mdp))?
+        } else {
+            GridworldConfig { map: text, ..Default::default() }
+        };
+        return grid_from(config);
+    }
+    if args.noise.is_some() || args.living_reward.is_some() {
+        bail!("--noise and --living-reward apply to gridworlds only: a graph MDP is deterministic and its rewards are the matrix entries");
+    }
+    let mut graph = GraphMdp::from_path(path)?;
+    if let Some(gamma) = args.gamma {
+        graph = graph.with_gamma(gamma)?;
+    }
+    Ok(Problem::Graph(graph))
+}
+
+fn solve(args: &SolveArgs, mdp: &Mdp) -> Result<Outcome> {
+    Ok(match args.method {
+        Method::Vi => {
+            let r = value_iteration(
+                mdp,
+                &ValueIterationConfig {
+                    epsilon: args.epsilon,
+                    sweeps: args.iterations,
+                    ..Default::default()
+                },
+            )?;
+            Outcome { solution: r.solution, iterations: Some(r.iterations), converged: Some(r.converged) }
+        }
+        Method::Pi => {
+            let mut config = PolicyIterationConfig::default();
+            if let Some(k) = args.iterations {
+                config.max_iterations = k;
+            }
+            let r = policy_iteration(mdp, &config)?;
+            Outcome { solution: r.solution, iterations: Some(r.iterations), converged: Some(r.converged) }
+        }
+        Method::Lp => {
+            if args.iterations.is_some() {
+                bail!("--iterations does not apply to --method lp (the simplex runs to the optimum); use it with vi, pi, q-learning or sarsa");
+            }
+            Outcome { solution: solve_lp(mdp)?, iterations: None, converged: Some(true) }
+        }
+        Method::QLearning | Method::Sarsa => {
+            let mut config = TabularConfig { seed: args.seed, ..Default::default() };
+            if let Some(k) = args.iterations {
+                config.episodes = k;
+            }
+            if args.exploration == ExplorationKind::Boltzmann {
+                config.exploration = Exploration::Boltzmann {
+                    start_temperature: 1.0,
+                    end_temperature: 0.005,
+                    decay_episodes: 3000,
+                };
+            }
+            let r = if args.method == Method::QLearning {
+                q_learning(mdp, &config)?
+            } else {
+                sarsa(mdp, &config)?
+            };
+            Outcome { solution: r.solution, iterations: Some(config.episodes), converged: None }
+        }
+    })
+}
+
+/// The policy grid as the slides draw it (arrows; exits show their reward), top row first.
+fn policy_labels(g: &Gridworld, solution: &Solution) -> Vec<Vec<Option<String>>> {
+    g.policy_grid(solution)
+        .iter()
+        .enumerate()
+        .map(|(r, row)| {
+            row.iter()
+                .enumerate()
+                .map(|(c, name)| {
+                    let exit = match g.cell(r, c) {
+                        Cell::Exit(x) => Some(x),
+                        _ => None,
+                    };
+                    name.as_deref().map(|n| policy_label(n, exit))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// How the slides draw an action in a cell: an arrow for a move, the reward for an exit.
+pub fn policy_label(action: &str, exit_reward: Option<f64>) -> String {
+    if let Some(r) = exit_reward {
+        return format_reward(r);
+    }
+    arrow(action).map_or_else(|| action.to_string(), |c| c.to_string())
+}
+
+/// `+1`, `-1`, `+0.5`: the slides' way of labelling an exit.
+pub fn format_reward(r: f64) -> String {
+    if r.fract() == 0.0 && r.abs() < 1e15 {
+        format!("{:+}", r as i64)
+    } else {
+        format!("{r:+}")
+    }
+}
+
+/// Values with the slides' two decimals (`None` stays empty: an obstacle).
+pub fn value_cells(values: &[Vec<Option<f64>>]) -> Vec<Vec<Option<String>>> {
+    values.iter().map(|row| row.iter().map(|v| v.map(|v| format!("{v:.2}"))).collect()).collect()
+}
+
+/// A grid of cells, top row first, as the slides draw it: the row number on the left counting
+/// from 0 at the bottom, column numbers underneath, obstacles blank.
+pub fn format_grid(cells: &[Vec<Option<String>>]) -> String {
+    let rows = cells.len();
+    let cols = cells.first().map_or(0, Vec::len);
+    let width = cells
+        .iter()
+        .flatten()
+        .flatten()
+        .map(|s| s.chars().count())
+        .chain([cols.saturating_sub(1).to_string().len()])
+        .max()
+        .unwrap_or(1)
+        + 2;
+    let label_width = rows.saturating_sub(1).to_string().len();
+    let mut out = String::new();
+    for (r, row) in cells.iter().enumerate() {
+        out.push_str(&format!("{:>label_width$}", rows - 1 - r));
+        for cell in row {
+            out.push_str(&format!("{:>width$}", cell.as_deref().unwrap_or("")));
+        }
+        out.push('\n');
+    }
+    out.push_str(&" ".repeat(label_width));
+    for c in 0..cols {
+        out.push_str(&format!("{c:>width$}"));
+    }
+    out.push('\n');
+    out
+}
+
+/// One line per state: name, value, action (`—` at terminal states).
+pub fn format_state_table(rows: &[(String, f64, Option<String>)]) -> String {
+    let name_width = rows.iter().map(|r| r.0.chars().count()).max().unwrap_or(0).max(5);
+    let mut out = format!("{:<name_width$}  {:>12}  action\n", "state", "value");
+    for (name, value, action) in rows {
+        out.push_str(&format!(
+            "{name:<name_width$}  {value:>12.4}  {}\n",
+            action.as_deref().unwrap_or("— (terminal)")
+        ));
+    }
+    out
+}
+
+/// The JSON of a gridworld result: `values` and `policy` as lists of rows, top row first,
+/// `null` for obstacles, and `iterations`.
+pub fn gridworld_json(
+    values: &[Vec<Option<f64>>],
+    policy: &[Vec<Option<String>>],
+    iterations: Option<usize>,
+) -> Value {
+    json!({
+        "values": values,
+        "policy": policy,
+        "iterations": iterations,
+    })
+}
+
+/// The JSON of a graph-MDP result: `states`, `values` and `policy` with one entry per state
+/// (`null` policy at terminal states), and `iterations`.
+pub fn graph_json(
+    names: &[String],
+    values: &[f64],
+    policy: &[Option<String>],
+    iterations: Option<usize>,
+) -> Value {
+    json!({
+        "states": names,
+        "values": values,
+        "policy": policy,
+        "iterations": iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn slides_after_4() -> Vec<Vec<Option<f64>>> {
+        vec![
+            vec![Some(0.3732), Some(0.6584), Some(0.8292), Some(1.0)],
+            vec![Some(0.0), None, Some(0.5136), Some(-1.0)],
+            vec![Some(0.0), None, Some(0.3084), Some(0.0)],
+            vec![Some(0.0), Some(0.0), Some(0.0), Some(0.0)],
+        ]
+    }
+
+    #[test]
+    fn value_grid_prints_like_the_slides() {
+        let text = format_grid(&value_cells(&slides_after_4()));
+        let want = "\
+3   0.37   0.66   0.83   1.00
+2   0.00          0.51  -1.00
+1   0.00          0.31   0.00
+0   0.00   0.00   0.00   0.00
+       0      1      2      3
+";
+        assert_eq!(text, want);
+    }
+
+    #[test]
+    fn policy_grid_prints_arrows_and_exit_rewards() {
+        let labels = |row: [(&str, Option<f64>); 4]| -> Vec<Option<String>> {
+            row.iter().map(|&(a, r)| (a != "#").then(|| policy_label(a, r))).collect()
+        };
+        let grid = vec![
+            labels([("right", None), ("right", None), ("right", None), ("exit", Some(1.0))]),
+            labels([("up", None), ("#", None), ("up", None), ("exit", Some(-1.0))]),
+            labels([("up", None), ("#", None), ("up", None), ("down", None)]),
+            labels([("up", None), ("left", None), ("up", None), ("left", None)]),
+        ];
+        let text = format_grid(&grid);
+        let want = "\
+3   →   →   →  +1
+2   ↑       ↑  -1
+1   ↑       ↑   ↓
+0   ↑   ←   ↑   ←
+    0   1   2   3
+";
+        assert_eq!(text, want);
+        assert_eq!(format_reward(0.5), "+0.5");
+        assert_eq!(format_reward(-10.0), "-10");
+    }
+
+    #[test]
+    fn gridworld_json_has_rows_top_first_and_nulls() {
+        let policy = vec![
+            vec![Some("right".to_string()), None],
+            vec![Some("up".to_string()), Some("exit".to_string())],
+        ];
+        let values = vec![vec![Some(0.5), None], vec![Some(0.25), Some(1.0)]];
+        let v = gridworld_json(&values, &policy, Some(4));
+        assert_eq!(v["iterations"], 4);
+        assert_eq!(v["values"][0][0], 0.5);
+        assert!(v["values"][0][1].is_null());
+        assert!(v["policy"][0][1].is_null());
+        assert_eq!(v["policy"][1][1], "exit");
+        let g = graph_json(&["a".into(), "b".into()], &[3.0, 0.0], &[Some("to b".into()), None], None);
+        assert_eq!(g["values"][0], 3.0);
+        assert!(g["policy"][1].is_null());
+        assert!(g["iterations"].is_null());
+    }
+
+    #[test]
+    fn state_table_marks_terminal_states() {
+        let t = format_state_table(&[("a".into(), 2.5, Some("to b".into())), ("b".into(), 0.0, None)]);
+        assert!(t.contains("a") && t.contains("2.5000") && t.contains("to b"));
+        assert!(t.lines().nth(2).unwrap().contains("terminal"));
+    }
+}
