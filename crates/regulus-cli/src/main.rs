@@ -5,6 +5,7 @@ mod files;
 mod lqr;
 mod plot;
 mod simulate;
+mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -23,6 +24,8 @@ enum Command {
     Envs(envs::EnvsArgs),
     /// Design an LQR for an env's plant: K, P, closed-loop eigenvalues, residual.
     Lqr(lqr::LqrArgs),
+    /// Solve a finite MDP (the slides' gridworld or a graph MDP) exactly or by learning.
+    Solve(solve::SolveArgs),
     /// Run a policy in an env and write the trajectory as CSV and/or a plot.
     Simulate(simulate::SimulateArgs),
 }
@@ -33,6 +36,7 @@ fn main() {
         Command::Envs(args) => envs::run(args),
         Command::Lqr(args) => lqr::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Solve(args) => solve::run(args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");
