@@ -1,0 +1,160 @@
+//! The `regulus` binary as a user runs it: outputs, files and error messages.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn regulus(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_regulus")).args(args).output().expect("run regulus")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("regulus-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+#[test]
+fn envs_lists_every_id_as_json() {
+    let o = regulus(&["envs", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ids: Vec<&str> = v.as_array().unwrap().iter().map(|e| e["id"].as_str().unwrap()).collect();
+    for id in ["pendulum-balance", "cartpole-swingup", "furuta-balance", "Pendulum-v1", "CartPole-v1"] {
+        assert!(ids.contains(&id), "{ids:?}");
+    }
+    let cartpole = v.as_array().unwrap().iter().find(|e| e["id"] == "CartPole-v1").unwrap();
+    assert_eq!(cartpole["action_space"]["n"], 2);
+    assert_eq!(cartpole["horizon"], 500);
+}
+
+#[test]
+fn simulate_writes_the_documented_csv_and_a_plot() {
+    let dir = temp_dir("simulate");
+    let csv = dir.join("traj.csv");
+    let png = dir.join("traj.png");
+    let o = regulus(&[
+        "simulate",
+        "--env",
+        "cartpole-balance",
+        "--policy",
+        "zero",
+        "--steps",
+        "20",
+        "--seed",
+        "3",
+        "--init",
+        "0,0,-0.1,0",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "step,t,x,x_dot,theta,theta_dot,force,reward,terminated,truncated");
+    assert_eq!(lines.len(), 21);
+    assert!(lines[1].starts_with("1,0.025,"));
+    let row: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(row[6], "0", "zero policy applies no force");
+    assert!(row[4].parse::<f64>().unwrap() < -0.1, "the pole keeps falling from −0.1 rad");
+    let png_bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&png_bytes[1..4], b"PNG");
+    // No temporary files are left behind.
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 2);
+}
+
+#[test]
+fn simulate_lqr_balances_and_gym_ids_use_gymnasium_state_names() {
+    let o = regulus(&[
+        "simulate",
+        "--env",
+        "pendulum-balance",
+        "--policy",
+        "lqr",
+        "--discrete",
+        "--init",
+        "0.3,0",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("truncated"), "{}", stdout(&o));
+    let dir = temp_dir("gym");
+    let csv = dir.join("p.csv");
+    let o = regulus(&[
+        "simulate",
+        "--env",
+        "Pendulum-v1",
+        "--policy",
+        "zero",
+        "--steps",
+        "3",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&csv).unwrap().starts_with("step,t,theta,theta_dot,torque,reward"));
+}
+
+#[test]
+fn simulate_bad_input_is_explained() {
+    let o = regulus(&["simulate", "--env", "cartpol"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("cartpole-balance"), "{}", stderr(&o));
+    let o = regulus(&["simulate", "--env", "cartpole-balance", "--init", "1,2"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("x, x_dot, theta, theta_dot"), "{}", stderr(&o));
+    let o = regulus(&["simulate", "--env", "cartpole-balance", "--policy", "smart"]);
+    assert!(stderr(&o).contains("zero, random, lqr"), "{}", stderr(&o));
+    let dir = temp_dir("badcfg");
+    let cfg = dir.join("c.toml");
+    std::fs::write(&cfg, "[plant]\npole_lenght = 2.0\n").unwrap();
+    let o = regulus(&["simulate", "--env", "cartpole-balance", "--config", cfg.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("pole_lenght"), "{}", stderr(&o));
+    let o = regulus(&["simulate", "--env", "cartpole-balance", "--plot", "/tmp/x.jpg"]);
+    assert!(stderr(&o).contains(".png or .svg"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"));
+}
+
+#[test]
+fn lqr_json_has_the_documented_keys_and_the_thesis_gain() {
+    let o = regulus(&["lqr", "--env", "pendulum-balance", "--discrete", "--dt", "0.025", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let k = v["K"][0].as_array().unwrap();
+    assert!((k[0].as_f64().unwrap().abs() - 19.3141).abs() < 1e-4);
+    assert!((k[1].as_f64().unwrap().abs() - 6.2241).abs() < 1e-4);
+    assert_eq!(v["P"].as_array().unwrap().len(), 2);
+    assert_eq!(v["eigenvalues"].as_array().unwrap().len(), 2);
+    assert!(v["residual"].as_f64().unwrap() < 1e-10);
+    let o = regulus(&["lqr", "--env", "cartpole-balance", "--q", "1,2"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("Q needs 4"), "{}", stderr(&o));
+    let o = regulus(&["lqr", "--env", "CartPole-v1"]);
+    assert!(!o.status.success() && stderr(&o).contains("not built on a regulus plant"));
+    // The continuous Furuta design is flagged as unstable at the env's sampling interval.
+    let o = regulus(&["lqr", "--env", "furuta-balance"]);
+    assert!(stdout(&o).contains("UNSTABLE"), "{}", stdout(&o));
+}
+
+#[test]
+fn solve_reproduces_the_slides_second_iteration() {
+    let o = regulus(&["solve", "--mdp", "gridworld", "--method", "vi", "--iterations", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["iterations"], 2);
+    let top = v["values"][0].as_array().unwrap();
+    assert!((top[2].as_f64().unwrap() - 0.72).abs() < 0.005, "{top:?}");
+    assert!(v["values"][1][1].is_null(), "obstacles are null");
+    let o = regulus(&["solve", "--mdp", "gridworld", "--method", "simplex"]);
+    assert!(!o.status.success());
+}
