@@ -6,6 +6,8 @@ mod lqr;
 mod plot;
 mod simulate;
 mod solve;
+mod study;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +28,12 @@ enum Command {
     Lqr(lqr::LqrArgs),
     /// Solve a finite MDP (the slides' gridworld or a graph MDP) exactly or by learning.
     Solve(solve::SolveArgs),
+    /// Run one of the seed documents' studies (dp-vs-dqn) and write its data and plots.
+    Study(study::StudyArgs),
+    /// Train an agent (a new run, or --resume one) and write its run directory.
+    Train(train::TrainArgs),
+    /// Evaluate a trained run's deterministic policy.
+    Eval(train::EvalArgs),
     /// Run a policy in an env and write the trajectory as CSV and/or a plot.
     Simulate(simulate::SimulateArgs),
 }
@@ -37,6 +45,9 @@ fn main() {
         Command::Lqr(args) => lqr::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Solve(args) => solve::run(args),
+        Command::Study(args) => study::run_study(args),
+        Command::Train(args) => train::run(args),
+        Command::Eval(args) => train::eval(args),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");

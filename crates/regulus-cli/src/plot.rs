@@ -157,3 +157,45 @@ pub fn trajectory(path: &Path, title: &str, env: &dyn Env, trajectory: &Trajecto
         .collect();
     panels(path, title, "t [s]", &panels_)
 }
+
+/// Reads columns `x` and `y` of a CSV file with a header line; missing files give no points.
+fn csv_columns(path: &Path, x: &str, y: &str) -> Result<Vec<(f64, f64)>> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let find = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| anyhow!("{} has no column {name}", path.display()))
+    };
+    let (ix, iy) = (find(x)?, find(y)?);
+    Ok(lines
+        .filter_map(|l| {
+            let cols: Vec<&str> = l.split(',').collect();
+            Some((cols.get(ix)?.parse().ok()?, cols.get(iy)?.parse().ok()?))
+        })
+        .collect())
+}
+
+/// Draws `training.png` in a run directory: episode and evaluation returns, the loss and the
+/// mean Q of the sampled batches (the thesis's instability diagnostic, Figs. 11–13).
+pub fn training_curves(dir: &Path) -> Result<()> {
+    let episodes = csv_columns(&dir.join("episodes.csv"), "step", "return")?;
+    let evals = csv_columns(&dir.join("evaluations.csv"), "step", "mean_return")?;
+    let loss = csv_columns(&dir.join("updates.csv"), "step", "loss")?;
+    let mean_q = csv_columns(&dir.join("updates.csv"), "step", "mean_q")?;
+    let mut returns = vec![Series { label: "training episode".into(), points: &episodes }];
+    if !evals.is_empty() {
+        returns.push(Series { label: "deterministic evaluation".into(), points: &evals });
+    }
+    let panels_ = [
+        Panel { y_label: "return".into(), series: returns },
+        Panel { y_label: "loss".into(), series: vec![Series { label: "loss".into(), points: &loss }] },
+        Panel {
+            y_label: "mean Q of batch".into(),
+            series: vec![Series { label: "mean Q".into(), points: &mean_q }],
+        },
+    ];
+    panels(&dir.join("training.png"), &format!("training — {}", dir.display()), "env step", &panels_)
+}

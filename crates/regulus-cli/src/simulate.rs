@@ -14,7 +14,8 @@ pub struct SimulateArgs {
     /// Env id (see `regulus envs`).
     #[arg(long)]
     env: String,
-    /// Policy: `zero` (action 0), `random` (uniform over the action space) or `lqr`.
+    /// Policy: `zero` (action 0), `random` (uniform over the action space), `lqr`, or a run
+    /// directory made by `regulus train` (its trained policy).
     #[arg(long, default_value = "random")]
     policy: String,
     /// With `--policy lqr`: the discrete design (DARE at the env's Δt) instead of the continuous one.
@@ -66,7 +67,7 @@ fn build_policy(name: &str, env: &dyn Env, seed: u64, discrete: bool) -> Result<
             }
             Ok(Box::new(LqrPolicy::new(&lqr, env.plant().expect("Lqr::for_env checked the plant"))))
         }
-        other => bail!("unknown policy `{other}`; choose one of: zero, random, lqr"),
+        other => bail!("unknown policy `{other}`; choose one of: zero, random, lqr, or a run directory"),
     }
 }
 
@@ -90,13 +91,35 @@ pub fn trajectory_csv(env: &dyn Env, trajectory: &Trajectory) -> String {
 
 /// Runs `regulus simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
-    let mut env = build_env(&args.env, args.config.as_ref())?;
+    let run_dir = std::path::Path::new(&args.policy);
+    let (mut env, mut policy) = if run_dir.join("config.toml").exists() {
+        let regulus::train::run::TrainedRun { policy, env, config } =
+            regulus::train::run::load_policy(run_dir)?;
+        if config.env != args.env {
+            bail!(
+                "the run in {} was trained on {}, not {}; pass --env {}",
+                args.policy,
+                config.env,
+                args.env,
+                config.env
+            );
+        }
+        if args.config.is_some() {
+            bail!(
+                "--config cannot change the env of a trained run; its env comes from the run's config.toml"
+            );
+        }
+        (env, policy)
+    } else {
+        let env = build_env(&args.env, args.config.as_ref())?;
+        let policy = build_policy(&args.policy, env.as_ref(), args.seed, args.discrete)?;
+        (env, policy)
+    };
     let steps = args.steps.or(env.max_episode_steps()).unwrap_or(1000);
     if steps == 0 {
         bail!("--steps 0 runs nothing; give at least 1");
     }
     let options = ResetOptions { state: args.init.clone() };
-    let mut policy = build_policy(&args.policy, env.as_ref(), args.seed, args.discrete)?;
     let trajectory = rollout(env.as_mut(), policy.as_mut(), steps, Some(args.seed), &options)?;
     if let Some(path) = &args.out {
         files::write_atomic(path, trajectory_csv(env.as_ref(), &trajectory).as_bytes())?;

@@ -18,4 +18,8 @@ pub mod agent;
 pub mod control;
 pub mod env;
 pub mod mdp;
+pub mod nn;
 pub mod plant;
+pub mod replay;
+pub mod study;
+pub mod train;

@@ -1,6 +1,8 @@
 //! Everything that acts is a [`Policy`]: random, zero, LQR, a trained actor, the hybrid — so
 //! every evaluation and study can compare any of them on the same env.
 
+pub mod dqn;
+
 use crate::env::{Action, Env, EnvError, Space};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -17,6 +19,40 @@ pub trait Policy: Send {
     fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError>;
     /// Called at the start of every episode (for policies with internal state or noise).
     fn reset(&mut self, _seed: Option<u64>) {}
+}
+
+/// What one gradient update reports (averaged over rows of the update log).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct UpdateStats {
+    /// Critic / Q loss.
+    pub loss: f64,
+    /// Actor loss (0 for value-based agents).
+    pub actor_loss: f64,
+    /// Mean Q of the sampled batch — the thesis's instability diagnostic (§3.2).
+    pub mean_q: f64,
+    /// Gradient norm before clipping.
+    pub grad_norm: f64,
+}
+
+/// A learning agent trained by [`crate::train::train`].
+///
+/// Observations arrive as `f32` (what the networks compute in); actions are written in env
+/// units (for a `Discrete` space, the index as `f64`).
+pub trait Agent: Send {
+    /// The algorithm's name (`dqn`).
+    fn name(&self) -> &'static str;
+    /// An exploring action for training at env step `step`.
+    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]);
+    /// Called after every env step (target-network schedules).
+    fn on_step(&mut self, _step: u64) {}
+    /// One gradient update from a batch of `replay`.
+    fn update(&mut self, replay: &mut dyn crate::replay::ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats;
+    /// The current deterministic policy, as a snapshot.
+    fn policy(&self) -> Box<dyn Policy>;
+    /// Writes networks, optimizer states and the agent's own generator.
+    fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()>;
+    /// Restores what [`Agent::save`] wrote; the agent must have been built with the same config.
+    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String>;
 }
 
 /// Interprets an action buffer for `space` as an [`Action`].

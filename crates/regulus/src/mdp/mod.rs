@@ -15,6 +15,7 @@
 //! assert!(vi.converged);
 //! ```
 
+pub mod env;
 mod error;
 pub mod graph;
 pub mod gridworld;

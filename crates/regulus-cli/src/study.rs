@@ -1,0 +1,94 @@
+//! `regulus study`: the seed documents' experiments that already have a library
+//! implementation, each writing CSV data and plots into an output directory.
+
+use crate::{files, plot};
+use anyhow::{Context, Result};
+use regulus::mdp::graph::GraphMdp;
+use regulus::study::dp_vs_dqn::{run, DpVsDqnConfig};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Flags of `regulus study`.
+#[derive(clap::Args)]
+pub struct StudyArgs {
+    /// The study: `dp-vs-dqn` (thesis §3.1, Figs. 9–10).
+    name: String,
+    /// Graph MDP file (CSV or TOML) [default: the shipped 16-node layered graph].
+    #[arg(long)]
+    mdp: Option<PathBuf>,
+    /// Training episodes.
+    #[arg(long, default_value_t = 600)]
+    episodes: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long, default_value = "out/dp-vs-dqn")]
+    out: PathBuf,
+}
+
+const LAYERED16: &str = include_str!("../../../tests/fixtures/mdp/layered16.csv");
+
+/// Runs `regulus study`.
+pub fn run_study(args: &StudyArgs) -> Result<()> {
+    anyhow::ensure!(args.name == "dp-vs-dqn", "unknown study `{}`; available: dp-vs-dqn", args.name);
+    let graph = match &args.mdp {
+        Some(p) => GraphMdp::from_path(p)?,
+        None => GraphMdp::from_csv_str(LAYERED16)?,
+    };
+    let config = DpVsDqnConfig { episodes: args.episodes, seed: args.seed, ..DpVsDqnConfig::default() };
+    let result = run(graph.mdp(), &config)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
+    let mut csv = String::from("episode,return,mean_abs_error\n");
+    for (k, (r, e)) in result.episode_returns.iter().zip(&result.mean_abs_errors).enumerate() {
+        let _ = writeln!(csv, "{},{r},{e}", k + 1);
+    }
+    files::write_atomic(&args.out.join("dp_vs_dqn.csv"), csv.as_bytes())?;
+    let mut values = String::from("state,v_star,max_q\n");
+    for (s, (v, q)) in result.optimal_values.iter().zip(&result.learned_values).enumerate() {
+        let _ = writeln!(values, "{},{v},{q}", graph.name(s));
+    }
+    files::write_atomic(&args.out.join("values.csv"), values.as_bytes())?;
+    let returns: Vec<(f64, f64)> =
+        result.episode_returns.iter().enumerate().map(|(k, r)| ((k + 1) as f64, *r)).collect();
+    let errors: Vec<(f64, f64)> =
+        result.mean_abs_errors.iter().enumerate().map(|(k, e)| ((k + 1) as f64, *e)).collect();
+    let optimal: Vec<(f64, f64)> =
+        vec![(1.0, result.optimal_return), (returns.len() as f64, result.optimal_return)];
+    plot::panels(
+        &args.out.join("fig9_returns.png"),
+        "DQN on the graph MDP: return per training episode (thesis Fig. 9)",
+        "episode",
+        &[plot::Panel {
+            y_label: "return".into(),
+            series: vec![
+                plot::Series { label: "DQN episode".into(), points: &returns },
+                plot::Series { label: "optimal (value iteration)".into(), points: &optimal },
+            ],
+        }],
+    )?;
+    plot::panels(
+        &args.out.join("fig10_error.png"),
+        "mean |max_a Q(s,a) − V*(s)| over training (thesis Fig. 10)",
+        "episode",
+        &[plot::Panel {
+            y_label: "mean abs error".into(),
+            series: vec![plot::Series { label: "error".into(), points: &errors }],
+        }],
+    )?;
+    let names = |p: &[usize]| p.iter().map(|&s| graph.name(s).to_string()).collect::<Vec<_>>().join(" → ");
+    println!(
+        "value iteration: optimal path {} (return {})",
+        names(&result.optimal_path),
+        result.optimal_return
+    );
+    println!("DQN greedy path:  {} (return {})", names(&result.greedy_path), result.greedy_return);
+    println!(
+        "mean |max Q − V*|: {:.3} after episode 1, {:.3} after episode {}",
+        result.mean_abs_errors[0],
+        result.mean_abs_errors.last().copied().unwrap_or(f64::NAN),
+        result.mean_abs_errors.len()
+    );
+    println!("wrote {}", args.out.display());
+    Ok(())
+}

@@ -1,0 +1,204 @@
+//! `regulus train` and `regulus eval`: start, resume and evaluate training runs.
+
+use crate::plot;
+use anyhow::{bail, Context, Result};
+use regulus::train::run::{self, TrainConfig};
+use regulus::train::{evaluate, mean_std, Progress};
+use serde_json::json;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+/// Flags of `regulus train`.
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// Env id (see `regulus envs`); not needed with --resume.
+    #[arg(long)]
+    env: Option<String>,
+    /// Agent: dqn.
+    #[arg(long)]
+    agent: Option<String>,
+    /// TOML config [default: the preset configs/<ENV>.<AGENT>.toml when there is one].
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Total env steps (overrides the config's loop.total_steps).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Seed (overrides the config's seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Override one setting, e.g. `--set dqn.learning_rate=1e-3` or `--set loop.eval_every=0`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// The run directory to create.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the run in this directory from its checkpoint.
+    #[arg(long, conflicts_with_all = ["env", "agent", "config", "seed", "set", "out"])]
+    resume: Option<PathBuf>,
+    /// Print no progress.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Where presets live: `configs/` next to the working directory or the repository's.
+fn preset_path(env: &str, agent: &str) -> Option<PathBuf> {
+    let name = format!("{env}.{agent}.toml");
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    [PathBuf::from("configs"), repo].into_iter().map(|d| d.join(&name)).find(|p| p.exists())
+}
+
+/// Applies `key=value` (dotted keys; the value read as TOML, else as a string) to a table.
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let Some((key, value)) = assignment.split_once('=') else {
+        bail!("--set {assignment}: write KEY=VALUE, e.g. --set dqn.learning_rate=1e-3");
+    };
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").expect("parsed one key"),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let parts: Vec<&str> = key.trim().split('.').collect();
+    let mut node = table;
+    for part in &parts[..parts.len() - 1] {
+        node = node
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .with_context(|| format!("--set {key}: `{part}` is not a table"))?;
+    }
+    node.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+fn resolve_config(args: &TrainArgs) -> Result<TrainConfig> {
+    let (env, agent) = match (&args.env, &args.agent) {
+        (Some(e), Some(a)) => (e.clone(), a.clone()),
+        _ if args.config.is_some() => (String::new(), String::new()),
+        _ => bail!("give --env and --agent (or --config FILE, or --resume DIR)"),
+    };
+    let path = match &args.config {
+        Some(p) => Some(p.clone()),
+        None => {
+            let preset = preset_path(&env, &agent);
+            match &preset {
+                Some(p) => eprintln!("using the preset {}", p.display()),
+                None => eprintln!("no preset for {env} with {agent}: using the agent's defaults"),
+            }
+            preset
+        }
+    };
+    let mut table = match &path {
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
+            toml::from_str::<toml::Table>(&text)
+                .with_context(|| format!("{} is not valid TOML", p.display()))?
+        }
+        None => toml::Table::new(),
+    };
+    if !env.is_empty() {
+        table.insert("env".into(), toml::Value::String(env));
+        table.insert("agent".into(), toml::Value::String(agent));
+    }
+    if let Some(steps) = args.steps {
+        apply_override(&mut table, &format!("loop.total_steps={steps}"))?;
+    }
+    if let Some(seed) = args.seed {
+        apply_override(&mut table, &format!("seed={seed}"))?;
+    }
+    for s in &args.set {
+        apply_override(&mut table, s)?;
+    }
+    let text = toml::to_string(&table).expect("a table serializes");
+    Ok(TrainConfig::from_toml(&text)?)
+}
+
+fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
+    let started = std::time::Instant::now();
+    let mut last_print = 0.0;
+    move |p: &Progress| {
+        let now = started.elapsed().as_secs_f64();
+        if quiet || (now - last_print < 1.0 && p.step < p.total_steps) {
+            return ControlFlow::Continue(());
+        }
+        last_print = now;
+        let eval = p.last_eval.map(|e| format!(", last eval {e:.1}")).unwrap_or_default();
+        eprint!(
+            "\r[{:>3.0}%] step {}/{} · episode {} · return {:.1}{eval} · {:.0} steps/s   ",
+            100.0 * p.step as f64 / p.total_steps as f64,
+            p.step,
+            p.total_steps,
+            p.episodes,
+            p.last_return,
+            p.step as f64 / now.max(1e-9)
+        );
+        ControlFlow::Continue(())
+    }
+}
+
+/// Runs `regulus train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    let summary = if let Some(dir) = &args.resume {
+        run::resume(dir, args.steps, &mut reporter(args.quiet))?
+    } else {
+        let config = resolve_config(args)?;
+        let out = args.out.clone().context("give --out DIR for the run directory")?;
+        run::start(&config, &out, &mut reporter(args.quiet))?
+    };
+    let dir = args.resume.clone().or(args.out.clone()).expect("one of them is set");
+    if !args.quiet {
+        eprintln!();
+    }
+    plot::training_curves(&dir)?;
+    println!(
+        "{} steps, {} episodes in {:.1} s ({:.0} steps/s){}{}; run directory {}",
+        summary.steps,
+        summary.episodes,
+        summary.seconds,
+        summary.steps as f64 / summary.seconds.max(1e-9),
+        summary.last_eval.map(|e| format!(", last evaluation {e:.2}")).unwrap_or_default(),
+        if summary.stopped_early { " (stopped at the return threshold)" } else { "" },
+        dir.display()
+    );
+    Ok(())
+}
+
+/// Flags of `regulus eval`.
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// The run directory.
+    #[arg(long)]
+    run: PathBuf,
+    /// Deterministic episodes.
+    #[arg(long, default_value_t = 10)]
+    episodes: usize,
+    /// Seed of the first episode's reset (episode k uses seed + k).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print JSON: {"mean_return", "std_return", "returns"}.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `regulus eval`.
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let run::TrainedRun { mut policy, mut env, config } = run::load_policy(&args.run)?;
+    let returns = evaluate(env.as_mut(), policy.as_mut(), args.episodes, args.seed)?;
+    let (mean, std) = mean_std(&returns);
+    if args.json {
+        println!(
+            "{}",
+            json!({ "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std, "returns": returns })
+        );
+    } else {
+        println!(
+            "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes",
+            config.agent,
+            config.env,
+            returns.len()
+        );
+    }
+    Ok(())
+}

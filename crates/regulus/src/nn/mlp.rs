@@ -1,0 +1,485 @@
+//! The multilayer perceptron: `Linear → activation → … → Linear → output activation`, its
+//! forward pass with the activations cached for the backward pass, and the hand-derived
+//! backward pass that accumulates parameter gradients and optionally dL/dinput.
+//!
+//! Parameters live in one flat `Vec<f32>`, layer after layer, each as its weight matrix
+//! (`out × in`, row-major — PyTorch's `nn.Linear.weight` layout) followed by its bias (`out`).
+//! One flat vector makes Adam, clipping and Polyak averaging single loops over the network.
+
+use std::cell::RefCell;
+use std::fmt;
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use super::matmul;
+use super::NnError;
+
+/// Batches smaller than this go through the per-row loops instead of sgemm, which packs both
+/// operands on every call. Measured with `benches/nn.rs` (2×64 and 2×256 actors): the loops
+/// cost batch × (one row), sgemm about the same at batch 4 and 8, and they cross near 8.
+const SMALL_BATCH: usize = 8;
+
+/// The nonlinearity after a layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// `max(x, 0)`.
+    Relu,
+    /// `tanh(x)`.
+    Tanh,
+    /// No nonlinearity (`x`).
+    Identity,
+}
+
+impl Activation {
+    /// Applies the activation in place.
+    fn apply(self, y: &mut [f32]) {
+        match self {
+            Activation::Relu => y.iter_mut().for_each(|v| *v = v.max(0.0)),
+            Activation::Tanh => y.iter_mut().for_each(|v| *v = v.tanh()),
+            Activation::Identity => {}
+        }
+    }
+
+    /// `d ← d ⊙ f'(z)`, written in terms of the activation's output `a = f(z)` (what the
+    /// cache keeps).
+    fn backward(self, a: &[f32], d: &mut [f32]) {
+        match self {
+            // Branch-free select: the branchy form measured 40% slower in the prototype.
+            Activation::Relu => d.iter_mut().zip(a).for_each(|(d, &a)| *d = if a > 0.0 { *d } else { 0.0 }),
+            Activation::Tanh => d.iter_mut().zip(a).for_each(|(d, &a)| *d *= 1.0 - a * a),
+            Activation::Identity => {}
+        }
+    }
+
+    /// The code of the activation in the binary file format.
+    pub(crate) fn code(self) -> u8 {
+        match self {
+            Activation::Relu => 0,
+            Activation::Tanh => 1,
+            Activation::Identity => 2,
+        }
+    }
+
+    /// The activation with a file-format code, if there is one.
+    pub(crate) fn from_code(code: u8) -> Option<Self> {
+        match code {
+            0 => Some(Activation::Relu),
+            1 => Some(Activation::Tanh),
+            2 => Some(Activation::Identity),
+            _ => None,
+        }
+    }
+}
+
+/// The shape of a network: `input → hidden[0] → … → hidden[n-1] → output`.
+///
+/// In a TOML preset: `{ input = 3, hidden = [64, 64], output = 1, activation = "relu",
+/// output_activation = "identity" }`.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct MlpSpec {
+    /// Width of the input (observation size, or observation + action for a critic).
+    pub input: usize,
+    /// Widths of the hidden layers, in order; empty for a single linear layer.
+    pub hidden: Vec<usize>,
+    /// Width of the output.
+    pub output: usize,
+    /// Activation after every hidden layer.
+    pub activation: Activation,
+    /// Activation after the output layer (`Tanh` for a deterministic actor, usually `Identity`).
+    pub output_activation: Activation,
+}
+
+/// Refuses widths whose parameter count would not fit in memory: a larger number is either a
+/// typo or a corrupted file.
+const MAX_PARAMS: usize = 1 << 31;
+
+impl MlpSpec {
+    /// Checks that every width is at least 1 and that the parameter count is sane.
+    pub fn validate(&self) -> Result<(), NnError> {
+        if self.input == 0 || self.output == 0 || self.hidden.contains(&0) {
+            return Err(NnError::InvalidSpec(format!(
+                "every layer width must be at least 1, got input {}, hidden {:?}, output {}",
+                self.input, self.hidden, self.output
+            )));
+        }
+        match self.checked_num_params() {
+            Some(n) if n <= MAX_PARAMS => Ok(()),
+            _ => Err(NnError::InvalidSpec(format!(
+                "widths input {}, hidden {:?}, output {} give more than {MAX_PARAMS} parameters",
+                self.input, self.hidden, self.output
+            ))),
+        }
+    }
+
+    /// The number of parameters (weights and biases) of a network of this shape.
+    pub fn num_params(&self) -> usize {
+        self.checked_num_params().expect("parameter count overflows usize")
+    }
+
+    fn checked_num_params(&self) -> Option<usize> {
+        self.widths()
+            .windows(2)
+            .try_fold(0usize, |acc, w| acc.checked_add(w[1].checked_mul(w[0])?.checked_add(w[1])?))
+    }
+
+    /// `[input, hidden…, output]`.
+    fn widths(&self) -> Vec<usize> {
+        let mut w = Vec::with_capacity(self.hidden.len() + 2);
+        w.push(self.input);
+        w.extend_from_slice(&self.hidden);
+        w.push(self.output);
+        w
+    }
+}
+
+/// Where one linear layer sits in the flat parameter vector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LayerInfo {
+    /// Input width of the layer.
+    pub input: usize,
+    /// Output width of the layer.
+    pub output: usize,
+    /// Offset of the weight matrix (`output × input`, row-major) in [`Mlp::params`].
+    pub weight_offset: usize,
+    /// Offset of the bias (`output` values) in [`Mlp::params`]; always right after the weights.
+    pub bias_offset: usize,
+    /// The activation applied after this layer.
+    pub activation: Activation,
+}
+
+fn layout(spec: &MlpSpec) -> Vec<LayerInfo> {
+    let widths = spec.widths();
+    let n_layers = widths.len() - 1;
+    let mut offset = 0;
+    (0..n_layers)
+        .map(|l| {
+            let (input, output) = (widths[l], widths[l + 1]);
+            let info = LayerInfo {
+                input,
+                output,
+                weight_offset: offset,
+                bias_offset: offset + input * output,
+                activation: if l + 1 == n_layers { spec.output_activation } else { spec.activation },
+            };
+            offset += input * output + output;
+            info
+        })
+        .collect()
+}
+
+/// A multilayer perceptron with its parameters in one flat `f32` vector.
+///
+/// Cloning gives an independent copy (a target network).
+#[derive(Clone)]
+pub struct Mlp {
+    spec: MlpSpec,
+    layers: Vec<LayerInfo>,
+    params: Vec<f32>,
+}
+
+impl fmt::Debug for Mlp {
+    // Parameters are left out: a network has tens of thousands of them.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Mlp").field("spec", &self.spec).field("num_params", &self.params.len()).finish()
+    }
+}
+
+thread_local! {
+    /// Ping-pong buffers for [`Mlp::predict`], so that acting allocates nothing after the
+    /// first call on a thread and `Mlp` stays `Sync` (shareable by parallel evaluations).
+    static PREDICT_SCRATCH: RefCell<(Vec<f32>, Vec<f32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+impl Mlp {
+    /// A network with PyTorch's default `nn.Linear` initialization: every weight and bias of
+    /// a layer drawn from `U(-1/√fan_in, 1/√fan_in)`, layer by layer, weights (row-major)
+    /// before biases. The same RNG state gives bit-identical parameters.
+    ///
+    /// # Panics
+    /// If the spec is invalid (see [`MlpSpec::validate`]).
+    pub fn new(spec: MlpSpec, rng: &mut impl Rng) -> Self {
+        if let Err(e) = spec.validate() {
+            panic!("Mlp::new: {e}");
+        }
+        let layers = layout(&spec);
+        let mut params = vec![0.0f32; spec.num_params()];
+        for l in &layers {
+            let bound = 1.0 / (l.input as f32).sqrt();
+            for p in &mut params[l.weight_offset..l.bias_offset + l.output] {
+                *p = rng.random_range(-bound..bound);
+            }
+        }
+        Self { spec, layers, params }
+    }
+
+    /// A network with the given parameters (in the layout of [`Mlp::params`]).
+    pub fn from_params(spec: MlpSpec, params: Vec<f32>) -> Result<Self, NnError> {
+        spec.validate()?;
+        let expected = spec.num_params();
+        if params.len() != expected {
+            return Err(NnError::SizeMismatch {
+                what: "parameters",
+                expected: expected as u64,
+                found: params.len() as u64,
+            });
+        }
+        let layers = layout(&spec);
+        Ok(Self { spec, layers, params })
+    }
+
+    /// The network's shape.
+    pub fn spec(&self) -> &MlpSpec {
+        &self.spec
+    }
+
+    /// The linear layers in order, with their place in the parameter vector.
+    pub fn layers(&self) -> &[LayerInfo] {
+        &self.layers
+    }
+
+    /// All parameters, layer by layer: weights (`out × in`, row-major) then biases.
+    pub fn params(&self) -> &[f32] {
+        &self.params
+    }
+
+    /// The parameters, writable (what an optimizer steps).
+    pub fn params_mut(&mut self) -> &mut [f32] {
+        &mut self.params
+    }
+
+    /// The number of parameters (the length of gradient and optimizer buffers).
+    pub fn num_params(&self) -> usize {
+        self.params.len()
+    }
+
+    /// Computes the outputs (`batch × output`, row-major) of `input` (`batch × input`,
+    /// row-major), keeping in `cache` what [`Mlp::backward`] needs.
+    ///
+    /// Allocates nothing unless `batch` exceeds what the cache has held so far.
+    ///
+    /// # Panics
+    /// If `input.len() != batch * spec.input` or the cache was made for another spec.
+    pub fn forward<'c>(&self, input: &[f32], batch: usize, cache: &'c mut Cache) -> &'c [f32] {
+        assert_eq!(input.len(), batch * self.spec.input, "Mlp::forward: input length is not batch × input");
+        cache.prepare(&self.layers, batch);
+        cache.acts[0][..input.len()].copy_from_slice(input);
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (before, after) = cache.acts.split_at_mut(l + 1);
+            let x = &before[l][..batch * layer.input];
+            let y = &mut after[0][..batch * layer.output];
+            self.layer_forward(layer, x, batch, y);
+        }
+        &cache.acts[self.layers.len()][..batch * self.spec.output]
+    }
+
+    /// Computes the outputs of `input` into `out` (`batch × output`) without a cache: for
+    /// acting and evaluation. Gives the same values as [`Mlp::forward`] up to rounding
+    /// (batch 1 sums in another order than a batched product).
+    ///
+    /// # Panics
+    /// If `input` or `out` has the wrong length.
+    pub fn predict(&self, input: &[f32], batch: usize, out: &mut [f32]) {
+        assert_eq!(input.len(), batch * self.spec.input, "Mlp::predict: input length is not batch × input");
+        assert_eq!(out.len(), batch * self.spec.output, "Mlp::predict: output length is not batch × output");
+        let n = self.layers.len();
+        if n == 1 {
+            self.layer_forward(&self.layers[0], input, batch, out);
+            return;
+        }
+        PREDICT_SCRATCH.with(|cell| {
+            let mut guard = cell.borrow_mut();
+            let (a, b) = &mut *guard;
+            let widest = self.spec.hidden.iter().copied().max().unwrap_or(0) * batch;
+            if a.len() < widest {
+                a.resize(widest, 0.0);
+                b.resize(widest, 0.0);
+            }
+            let (mut cur, mut next) = (a, b);
+            for (l, layer) in self.layers.iter().enumerate() {
+                let y_len = batch * layer.output;
+                if l == 0 {
+                    self.layer_forward(layer, input, batch, &mut cur[..y_len]);
+                } else if l + 1 == n {
+                    self.layer_forward(layer, &cur[..batch * layer.input], batch, out);
+                } else {
+                    self.layer_forward(layer, &cur[..batch * layer.input], batch, &mut next[..y_len]);
+                    std::mem::swap(&mut cur, &mut next);
+                }
+            }
+        });
+    }
+
+    /// `y = f(x Wᵀ + b)` for one layer.
+    fn layer_forward(&self, layer: &LayerInfo, x: &[f32], batch: usize, y: &mut [f32]) {
+        let w = &self.params[layer.weight_offset..layer.bias_offset];
+        let b = &self.params[layer.bias_offset..layer.bias_offset + layer.output];
+        if batch < SMALL_BATCH {
+            for (xr, yr) in x.chunks_exact(layer.input).zip(y.chunks_exact_mut(layer.output)) {
+                matmul::matvec(w, xr, b, yr);
+            }
+        } else {
+            for yr in y.chunks_exact_mut(layer.output) {
+                yr.copy_from_slice(b);
+            }
+            matmul::gemm_a_bt(batch, layer.input, layer.output, x, w, 1.0, y);
+        }
+        layer.activation.apply(y);
+    }
+
+    /// Backpropagates `grad_output` = dL/doutput (`batch × output`) through the last
+    /// [`Mlp::forward`] done with `cache`: **adds** dL/dparams into `grads` (length
+    /// [`Mlp::num_params`], same layout as the parameters) and, if asked, **writes**
+    /// dL/dinput (`batch × input`) into `grad_input` — what DDPG/TD3/SAC need to push the
+    /// critic's gradient into the actor.
+    ///
+    /// The cache's activations are left untouched (only its scratch space is written), so
+    /// several backward passes may follow one forward pass.
+    ///
+    /// # Panics
+    /// If a buffer has the wrong length or the cache was made for another spec.
+    pub fn backward(
+        &self,
+        cache: &mut Cache,
+        grad_output: &[f32],
+        grads: &mut [f32],
+        grad_input: Option<&mut [f32]>,
+    ) {
+        let batch = cache.batch;
+        assert!(cache.matches(&self.layers), "Mlp::backward: the cache was made for another network shape");
+        assert_eq!(
+            grad_output.len(),
+            batch * self.spec.output,
+            "Mlp::backward: grad_output is not batch × output"
+        );
+        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
+        if let Some(gi) = &grad_input {
+            assert_eq!(gi.len(), batch * self.spec.input, "Mlp::backward: grad_input is not batch × input");
+        }
+        let Cache { acts, delta, delta_next, .. } = cache;
+        let n = self.layers.len();
+
+        // δ_L = dL/dy ⊙ f'(z_L)
+        let dz = &mut delta[..grad_output.len()];
+        dz.copy_from_slice(grad_output);
+        self.layers[n - 1].activation.backward(&acts[n][..grad_output.len()], dz);
+
+        let mut grad_input = grad_input;
+        for l in (0..n).rev() {
+            let layer = &self.layers[l];
+            let dz = &delta[..batch * layer.output];
+            let x = &acts[l][..batch * layer.input];
+            let (gw, gb) = grads[layer.weight_offset..layer.bias_offset + layer.output]
+                .split_at_mut(layer.input * layer.output);
+            let w = &self.params[layer.weight_offset..layer.bias_offset];
+
+            // dW += δᵀ X, db += Σ_batch δ
+            if batch < SMALL_BATCH {
+                for (dzr, xr) in dz.chunks_exact(layer.output).zip(x.chunks_exact(layer.input)) {
+                    matmul::outer_acc(dzr, xr, gw, gb);
+                }
+            } else {
+                matmul::gemm_at_b_acc(layer.output, batch, layer.input, dz, x, gw);
+                matmul::col_sum_acc(dz, gb);
+            }
+
+            // dX = δ W, then through the previous layer's activation: δ_{l-1} = dX ⊙ f'(z_{l-1}).
+            let dx: &mut [f32] = if l > 0 {
+                &mut delta_next[..batch * layer.input]
+            } else if let Some(gi) = grad_input.as_deref_mut() {
+                gi
+            } else {
+                break;
+            };
+            if batch < SMALL_BATCH {
+                for (dzr, dxr) in dz.chunks_exact(layer.output).zip(dx.chunks_exact_mut(layer.input)) {
+                    matmul::vecmat(dzr, w, dxr);
+                }
+            } else {
+                matmul::gemm_a_b(batch, layer.output, layer.input, dz, w, dx);
+            }
+            if l > 0 {
+                self.layers[l - 1].activation.backward(x, dx);
+                std::mem::swap(delta, delta_next);
+            }
+        }
+    }
+}
+
+/// What a forward pass keeps for the backward pass: every layer's output (and a copy of the
+/// input), plus scratch space for the backward pass. Sized for a maximum batch; a larger
+/// batch makes it grow (the only allocation of the engine's hot path).
+#[derive(Clone, Debug)]
+pub struct Cache {
+    /// `[input, hidden…, output]` of the spec the cache was made for.
+    widths: Vec<usize>,
+    /// The batch size the buffers can hold.
+    capacity: usize,
+    /// The batch of the last forward pass.
+    batch: usize,
+    /// `acts[0]` is the input, `acts[l + 1]` the output of layer `l` after its activation.
+    acts: Vec<Vec<f32>>,
+    /// δ of the layer being backpropagated, and the one being formed for the layer below.
+    delta: Vec<f32>,
+    delta_next: Vec<f32>,
+}
+
+impl Cache {
+    /// A cache for networks of shape `spec` and batches of up to `max_batch` rows.
+    pub fn new(spec: &MlpSpec, max_batch: usize) -> Self {
+        let mut cache = Cache {
+            widths: spec.widths(),
+            capacity: 0,
+            batch: 0,
+            acts: Vec::new(),
+            delta: Vec::new(),
+            delta_next: Vec::new(),
+        };
+        cache.acts = cache.widths.iter().map(|_| Vec::new()).collect();
+        cache.grow(max_batch);
+        cache
+    }
+
+    /// The batch size the cache holds without growing.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// The batch size of the last forward pass.
+    pub fn batch(&self) -> usize {
+        self.batch
+    }
+
+    /// The outputs of the last forward pass (`batch × output`).
+    pub fn output(&self) -> &[f32] {
+        let last = self.widths.len() - 1;
+        &self.acts[last][..self.batch * self.widths[last]]
+    }
+
+    fn matches(&self, layers: &[LayerInfo]) -> bool {
+        self.widths.len() == layers.len() + 1
+            && self.widths[0] == layers[0].input
+            && layers.iter().zip(&self.widths[1..]).all(|(l, &w)| l.output == w)
+    }
+
+    fn grow(&mut self, batch: usize) {
+        if batch <= self.capacity && !self.acts.is_empty() {
+            return;
+        }
+        self.capacity = batch.max(self.capacity);
+        for (a, &w) in self.acts.iter_mut().zip(&self.widths) {
+            a.resize(self.capacity * w, 0.0);
+        }
+        let widest = self.widths.iter().copied().max().unwrap_or(0);
+        self.delta.resize(self.capacity * widest, 0.0);
+        self.delta_next.resize(self.capacity * widest, 0.0);
+    }
+
+    fn prepare(&mut self, layers: &[LayerInfo], batch: usize) {
+        assert!(self.matches(layers), "Mlp::forward: the cache was made for another network shape");
+        self.grow(batch);
+        self.batch = batch;
+    }
+}

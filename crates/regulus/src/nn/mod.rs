@@ -1,0 +1,60 @@
+//! The neural-network engine: a native f32 multilayer perceptron with a hand-derived backward
+//! pass, Adam, gradient clipping, Polyak averaging, policy/value heads, losses and a
+//! versioned file format. It is the only code in regulus that knows how a network is
+//! computed; agents use three calls — [`Mlp::forward`], [`Mlp::backward`], [`Adam::step`].
+//!
+//! RL for control trains small networks, where per-call overhead decides the speed, so the
+//! engine keeps every parameter of a network in one flat `Vec<f32>` and allocates nothing in
+//! forward or backward once its [`Cache`] is sized. Matrix products go to `matrixmultiply`
+//! (run-time dispatch to AVX / FMA / AVX-512, so one binary runs everywhere); a single row,
+//! as when acting, goes to plain loops. No threads are started: the same seed gives the same
+//! bits on the same machine.
+//!
+//! ```
+//! use rand::SeedableRng;
+//! use regulus::nn::{Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec};
+//!
+//! let spec = MlpSpec {
+//!     input: 3,
+//!     hidden: vec![64, 64],
+//!     output: 1,
+//!     activation: Activation::Relu,
+//!     output_activation: Activation::Identity,
+//! };
+//! let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
+//! let mut net = Mlp::new(spec.clone(), &mut rng);
+//! let mut cache = Cache::new(&spec, 32);
+//! let mut adam = Adam::new(net.num_params(), AdamConfig::default());
+//! let mut grads = vec![0.0; net.num_params()];
+//!
+//! let x = vec![0.1f32; 32 * 3];
+//! let target = vec![1.0f32; 32];
+//! let mut dy = vec![0.0; 32];
+//! let y = net.forward(&x, 32, &mut cache);
+//! let loss = regulus::nn::mse(y, &target, None, &mut dy);
+//! grads.fill(0.0); // backward accumulates
+//! net.backward(&mut cache, &dy, &mut grads, None);
+//! regulus::nn::clip_grad_norm(&mut grads, 10.0);
+//! adam.step(net.params_mut(), &grads);
+//! assert!(loss > 0.0);
+//! ```
+
+mod adam;
+mod error;
+mod heads;
+mod loss;
+mod matmul;
+mod mlp;
+mod serialize;
+mod update;
+
+pub use adam::{Adam, AdamConfig};
+pub use error::NnError;
+pub use heads::{
+    diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward, diag_gaussian_sample,
+    dueling_backward, dueling_forward, TanhGaussian, LOG_STD_MAX, LOG_STD_MIN,
+};
+pub use loss::{huber, mse};
+pub use mlp::{Activation, Cache, LayerInfo, Mlp, MlpSpec};
+pub use serialize::{load, load_from, save, save_to, FORMAT_VERSION, MAGIC};
+pub use update::{clip_grad_norm, clip_grad_norm_many, polyak_update};

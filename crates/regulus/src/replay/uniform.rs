@@ -1,0 +1,73 @@
+//! Uniform experience replay: a ring of the last `capacity` transitions, drawn uniformly with
+//! replacement (as Stable-Baselines3's `ReplayBuffer`).
+
+use std::io::{Read, Write};
+
+use rand::Rng;
+use rand_pcg::Pcg64Mcg;
+
+use super::storage::{check_dims, expect_header, write_header, Kind, Storage};
+use super::{Batch, ReplayBuffer, ReplayError};
+
+/// A ring buffer drawn uniformly with replacement; every weight is 1.
+#[derive(Clone, Debug)]
+pub struct UniformReplay {
+    store: Storage,
+}
+
+impl UniformReplay {
+    /// An empty buffer of `capacity` ≥ 1 transitions of the given widths (each ≥ 1).
+    pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Result<Self, ReplayError> {
+        Ok(Self { store: Storage::new(capacity, obs_dim, act_dim)? })
+    }
+
+    /// Reads what follows the header of a uniform buffer's file.
+    pub(crate) fn read_body(r: &mut dyn Read) -> Result<Self, ReplayError> {
+        Ok(Self { store: Storage::read(r)? })
+    }
+}
+
+impl ReplayBuffer for UniformReplay {
+    fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], terminated: bool) {
+        self.store.push(obs, action, reward, next_obs, terminated);
+    }
+
+    fn len(&self) -> usize {
+        self.store.len
+    }
+
+    fn capacity(&self) -> usize {
+        self.store.capacity
+    }
+
+    fn obs_dim(&self) -> usize {
+        self.store.obs_dim
+    }
+
+    fn act_dim(&self) -> usize {
+        self.store.act_dim
+    }
+
+    fn sample(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
+        self.store.check_sample(batch);
+        let n = self.store.len;
+        for k in 0..batch.batch_size() {
+            let i = rng.random_range(0..n);
+            self.store.copy_to(i, batch, k);
+        }
+        batch.weights.fill(1.0);
+    }
+
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        write_header(w, Kind::Uniform)?;
+        self.store.write(w)
+    }
+
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), ReplayError> {
+        expect_header(r, Kind::Uniform)?;
+        let loaded = Self::read_body(r)?;
+        check_dims(&loaded.store, self.store.obs_dim, self.store.act_dim)?;
+        *self = loaded;
+        Ok(())
+    }
+}

@@ -1,0 +1,151 @@
+//! The run directory's metric logs: `episodes.csv`, `updates.csv`, `evaluations.csv`.
+//!
+//! On resume, rows after the checkpoint's step are dropped first, so a resumed run's logs
+//! read as if it had never stopped.
+
+use super::{io_err, TrainError};
+use crate::agent::UpdateStats;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::Path;
+
+/// One finished training episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeRecord {
+    /// Env step at the episode's end.
+    pub step: u64,
+    /// Episode number, from 1.
+    pub episode: u64,
+    /// Sum of rewards.
+    pub episode_return: f64,
+    /// Steps.
+    pub length: u64,
+    /// Ended by termination (else truncation).
+    pub terminated: bool,
+}
+
+/// Update metrics, averaged over a window of updates.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct UpdateRecord {
+    /// Env step of the last update in the window.
+    pub step: u64,
+    /// Updates so far.
+    pub updates: u64,
+    /// Critic loss.
+    pub loss: f64,
+    /// Actor loss.
+    pub actor_loss: f64,
+    /// Mean Q of the sampled batches.
+    pub mean_q: f64,
+    /// Gradient norm before clipping.
+    pub grad_norm: f64,
+}
+
+impl UpdateRecord {
+    /// The mean of a window (its step and update count are the last one's).
+    pub fn mean(window: &[UpdateRecord]) -> UpdateRecord {
+        let n = window.len().max(1) as f64;
+        let last = window.last().copied().unwrap_or_default();
+        let sum = |f: fn(&UpdateRecord) -> f64| window.iter().map(f).sum::<f64>() / n;
+        UpdateRecord {
+            step: last.step,
+            updates: last.updates,
+            loss: sum(|r| r.loss),
+            actor_loss: sum(|r| r.actor_loss),
+            mean_q: sum(|r| r.mean_q),
+            grad_norm: sum(|r| r.grad_norm),
+        }
+    }
+}
+
+impl From<UpdateStats> for UpdateRecord {
+    fn from(s: UpdateStats) -> Self {
+        UpdateRecord {
+            step: 0,
+            updates: 0,
+            loss: s.loss,
+            actor_loss: s.actor_loss,
+            mean_q: s.mean_q,
+            grad_norm: s.grad_norm,
+        }
+    }
+}
+
+/// One evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalRecord {
+    /// Env step.
+    pub step: u64,
+    /// Mean return.
+    pub mean_return: f64,
+    /// Standard deviation of the returns.
+    pub std_return: f64,
+}
+
+/// The three CSV logs of a run.
+pub struct MetricsLog {
+    episodes: BufWriter<File>,
+    updates: BufWriter<File>,
+    evaluations: BufWriter<File>,
+}
+
+const EPISODES: (&str, &str) = ("episodes.csv", "step,episode,return,length,terminated");
+const UPDATES: (&str, &str) = ("updates.csv", "step,updates,loss,actor_loss,mean_q,grad_norm");
+const EVALUATIONS: (&str, &str) = ("evaluations.csv", "step,mean_return,std_return");
+
+impl MetricsLog {
+    /// Opens the logs in `dir`, keeping rows up to `resume_step` (0 for a new run).
+    pub fn open(dir: &Path, resume_step: u64) -> Result<Self, TrainError> {
+        let open = |(name, header): (&str, &str)| -> Result<BufWriter<File>, TrainError> {
+            let path = dir.join(name);
+            let mut kept = vec![header.to_string()];
+            if resume_step > 0 && path.exists() {
+                let file = File::open(&path).map_err(io_err(format!("reading {}", path.display())))?;
+                for line in BufReader::new(file).lines().skip(1) {
+                    let line = line.map_err(io_err(format!("reading {}", path.display())))?;
+                    let step: u64 = line.split(',').next().and_then(|s| s.parse().ok()).unwrap_or(u64::MAX);
+                    if step <= resume_step {
+                        kept.push(line);
+                    }
+                }
+            }
+            let text = kept.join("\n") + "\n";
+            crate::train::checkpoint::write_atomic(&path, text.as_bytes())?;
+            let file = OpenOptions::new()
+                .append(true)
+                .open(&path)
+                .map_err(io_err(format!("opening {}", path.display())))?;
+            Ok(BufWriter::new(file))
+        };
+        Ok(Self { episodes: open(EPISODES)?, updates: open(UPDATES)?, evaluations: open(EVALUATIONS)? })
+    }
+
+    /// Appends an episode row.
+    pub fn episode(&mut self, r: &EpisodeRecord) -> Result<(), TrainError> {
+        writeln!(self.episodes, "{},{},{},{},{}", r.step, r.episode, r.episode_return, r.length, r.terminated)
+            .map_err(io_err("writing episodes.csv"))
+    }
+
+    /// Appends an update row.
+    pub fn update(&mut self, r: &UpdateRecord) -> Result<(), TrainError> {
+        writeln!(
+            self.updates,
+            "{},{},{},{},{},{}",
+            r.step, r.updates, r.loss, r.actor_loss, r.mean_q, r.grad_norm
+        )
+        .map_err(io_err("writing updates.csv"))
+    }
+
+    /// Appends an evaluation row.
+    pub fn eval(&mut self, r: &EvalRecord) -> Result<(), TrainError> {
+        writeln!(self.evaluations, "{},{},{}", r.step, r.mean_return, r.std_return)
+            .map_err(io_err("writing evaluations.csv"))
+    }
+
+    /// Flushes all three files.
+    pub fn flush(&mut self) -> Result<(), TrainError> {
+        self.episodes.flush().map_err(io_err("writing episodes.csv"))?;
+        self.updates.flush().map_err(io_err("writing updates.csv"))?;
+        self.evaluations.flush().map_err(io_err("writing evaluations.csv"))
+    }
+}

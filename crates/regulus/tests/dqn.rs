@@ -1,0 +1,117 @@
+//! DQN and the training loop: learning with fixed seeds, bit-exact resume, run directories.
+
+use regulus::agent::dqn::DqnConfig;
+use regulus::train::run::{self, TrainConfig};
+use regulus::train::{evaluate, mean_std, Progress};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("regulus-dqn-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn cartpole_config(seed: u64, steps: u64) -> TrainConfig {
+    // The zoo's CartPole hyperparameters with [64, 64] hidden layers to fit CI's budget.
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/CartPole-v1.dqn.toml"))
+            .unwrap();
+    let mut config = TrainConfig::from_toml(&text).unwrap();
+    config.seed = seed;
+    config.loop_config.total_steps = steps;
+    config.loop_config.eval_every = 2_500;
+    config.loop_config.stop_return = Some(475.0);
+    config.dqn = Some(DqnConfig { hidden: vec![64, 64], ..config.dqn.unwrap() });
+    config
+}
+
+fn quiet(_: &Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+#[test]
+fn dqn_solves_cartpole_for_two_of_three_seeds() {
+    let mut solved = 0;
+    let mut evals = Vec::new();
+    for seed in 0..3 {
+        let dir = temp_dir(&format!("cartpole{seed}"));
+        let summary = run::start(&cartpole_config(seed, 30_000), &dir, &mut quiet).unwrap();
+        evals.push(summary.last_eval);
+        if summary.stopped_early {
+            // The evaluation that stopped the run is reproduced from the saved policy.
+            let run::TrainedRun { mut policy, mut env, .. } = run::load_policy(&dir).unwrap();
+            let (mean, _) = mean_std(&evaluate(env.as_mut(), policy.as_mut(), 10, 77).unwrap());
+            assert!(mean > 400.0, "seed {seed}: saved policy scores {mean}");
+            solved += 1;
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    assert!(solved >= 2, "evaluations at the end: {evals:?}");
+}
+
+#[test]
+fn resume_after_an_interruption_is_bit_exact() {
+    let mut config = cartpole_config(5, 6_000);
+    config.loop_config.stop_return = None;
+    config.loop_config.train_freq = 4;
+    config.loop_config.gradient_steps = 1;
+    config.loop_config.learning_starts = 500;
+    config.loop_config.eval_every = 1_000;
+    let straight = temp_dir("straight");
+    run::start(&config, &straight, &mut quiet).unwrap();
+    let interrupted = temp_dir("interrupted");
+    let summary = run::start(&config, &interrupted, &mut |p: &Progress| {
+        if p.step >= 2_500 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert!(summary.interrupted && summary.steps < 6_000);
+    let resumed = run::resume(&interrupted, None, &mut quiet).unwrap();
+    assert_eq!(resumed.steps, 6_000);
+    let a = std::fs::read(straight.join("checkpoint.bin")).unwrap();
+    let b = std::fs::read(interrupted.join("checkpoint.bin")).unwrap();
+    assert!(a == b, "checkpoints differ after resume");
+    for log in ["episodes.csv", "evaluations.csv"] {
+        let a = std::fs::read_to_string(straight.join(log)).unwrap();
+        let b = std::fs::read_to_string(interrupted.join(log)).unwrap();
+        assert_eq!(a, b, "{log}");
+    }
+    std::fs::remove_dir_all(&straight).unwrap();
+    std::fs::remove_dir_all(&interrupted).unwrap();
+}
+
+#[test]
+fn bad_run_directories_and_checkpoints_are_explained() {
+    let config = cartpole_config(0, 1_200);
+    let dir = temp_dir("bad");
+    run::start(&config, &dir, &mut quiet).unwrap();
+    // Starting again into the same directory would overwrite a run.
+    let err = run::start(&config, &dir, &mut quiet).unwrap_err().to_string();
+    assert!(err.contains("already exists") && err.contains("--resume"), "{err}");
+    // A truncated checkpoint.
+    let ckpt = dir.join("checkpoint.bin");
+    let bytes = std::fs::read(&ckpt).unwrap();
+    std::fs::write(&ckpt, &bytes[..bytes.len() / 2]).unwrap();
+    let err = run::load_policy(&dir).err().unwrap().to_string();
+    assert!(err.contains("truncated"), "{err}");
+    std::fs::write(&ckpt, b"hello").unwrap();
+    let err = run::load_policy(&dir).err().unwrap().to_string();
+    assert!(err.contains("not a regulus checkpoint"), "{err}");
+    // A config with a typo.
+    let err = TrainConfig::from_toml("env = \"CartPole-v1\"\nagent = \"dqn\"\n[dqn]\nlearning_rat = 1e-3")
+        .unwrap_err();
+    assert!(err.to_string().contains("learning_rat"), "{err}");
+    let err = TrainConfig::from_toml("env = \"CartPole-v1\"\nagent = \"dqm\"").unwrap_err();
+    assert!(err.to_string().contains("dqn"), "{err}");
+    let err = TrainConfig::from_toml("env = \"pendulum-balance\"\nagent = \"dqn\"")
+        .unwrap()
+        .make_env()
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("discretize"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
