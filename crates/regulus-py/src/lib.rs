@@ -1,0 +1,417 @@
+//! Python bindings of regulus (`regulus._core`): the envs, the vector env, the LQR design,
+//! the MDP solvers and the trainers. The Gymnasium classes around them live in
+//! `python/regulus/__init__.py`.
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use regulus::agent::to_env_action;
+use regulus::env::{make_with_config, registered, Action, ResetOptions, Space, VecEnv as RustVecEnv};
+use std::ops::ControlFlow;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// ("box", low, high) or ("discrete", n).
+fn space_tuple(py: Python<'_>, space: &Space) -> PyResult<PyObject> {
+    Ok(match space {
+        Space::Box { low, high } => ("box", low.clone(), high.clone()).into_pyobject(py)?.into_any().unbind(),
+        Space::Discrete { n } => ("discrete", *n).into_pyobject(py)?.into_any().unbind(),
+    })
+}
+
+/// Reads a Python action (an int for `Discrete`, a float sequence or array for `Box`).
+fn read_action(space: &Space, action: &Bound<'_, PyAny>, buffer: &mut Vec<f64>) -> PyResult<()> {
+    buffer.clear();
+    match space {
+        Space::Discrete { n } => {
+            let index: i64 = match action.extract::<i64>() {
+                Ok(i) => i,
+                // A one-element array, as some libraries pass.
+                Err(_) => action
+                    .extract::<Vec<f64>>()
+                    .ok()
+                    .filter(|v| v.len() == 1)
+                    .map(|v| v[0] as i64)
+                    .ok_or_else(|| {
+                        value_error(format!("this env takes an integer action in 0..{n}, got {action}"))
+                    })?,
+            };
+            if index < 0 || index as usize >= *n {
+                return Err(value_error(format!("action {index} is outside Discrete({n})")));
+            }
+            buffer.push(index as f64);
+        }
+        Space::Box { low, .. } => {
+            if let Ok(a) = action.extract::<PyReadonlyArray1<'_, f32>>() {
+                buffer.extend(a.as_slice()?.iter().map(|&v| v as f64));
+            } else if let Ok(a) = action.extract::<PyReadonlyArray1<'_, f64>>() {
+                buffer.extend_from_slice(a.as_slice()?);
+            } else if let Ok(v) = action.extract::<f64>() {
+                buffer.push(v);
+            } else {
+                buffer.extend(action.extract::<Vec<f64>>().map_err(|_| {
+                    value_error(format!("this env takes {} float action value(s), got {action}", low.len()))
+                })?);
+            }
+            if buffer.len() != low.len() {
+                return Err(value_error(format!(
+                    "expected {} action value(s), got {}",
+                    low.len(),
+                    buffer.len()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One regulus env.
+#[pyclass(module = "regulus._core", unsendable)]
+struct Env {
+    inner: Box<dyn regulus::env::Env>,
+    action: Vec<f64>,
+}
+
+#[pymethods]
+impl Env {
+    /// Builds env `id` with TOML overrides `config` (empty for the defaults).
+    #[new]
+    #[pyo3(signature = (id, config = ""))]
+    fn new(id: &str, config: &str) -> PyResult<Self> {
+        let inner = make_with_config(id, config).map_err(value_error)?;
+        Ok(Self { inner, action: Vec::new() })
+    }
+
+    /// ("box", low, high) or ("discrete", n).
+    fn observation_space(&self, py: Python<'_>) -> PyResult<PyObject> {
+        space_tuple(py, self.inner.observation_space())
+    }
+
+    /// ("box", low, high) or ("discrete", n).
+    fn action_space(&self, py: Python<'_>) -> PyResult<PyObject> {
+        space_tuple(py, self.inner.action_space())
+    }
+
+    /// Resets; `state` sets the exact initial plant state. Returns the observation (float32).
+    #[pyo3(signature = (seed = None, state = None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        state: Option<Vec<f64>>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let (obs, _) = self.inner.reset(seed, &ResetOptions { state }).map_err(value_error)?;
+        Ok(PyArray1::from_iter(py, obs.iter().map(|&v| v as f32)))
+    }
+
+    /// Steps; returns (obs, reward, terminated, truncated, cost, elapsed_steps).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, f64, usize)> {
+        let space = self.inner.action_space().clone();
+        read_action(&space, action, &mut self.action)?;
+        let s = self.inner.step(to_env_action(&space, &self.action)).map_err(value_error)?;
+        let obs = PyArray1::from_iter(py, s.obs.iter().map(|&v| v as f32));
+        Ok((obs, s.reward, s.terminated, s.truncated, s.info.cost, s.info.elapsed_steps))
+    }
+
+    /// The raw plant state.
+    fn state(&self) -> Vec<f64> {
+        self.inner.state().to_vec()
+    }
+
+    /// Names of the raw state variables.
+    fn state_names(&self) -> Vec<&'static str> {
+        self.inner.state_names()
+    }
+
+    /// The control interval in seconds.
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+
+    /// The time limit in steps.
+    fn max_episode_steps(&self) -> Option<usize> {
+        self.inner.max_episode_steps()
+    }
+}
+
+/// N copies of an env stepped together in Rust (same-step autoreset).
+#[pyclass(module = "regulus._core", unsendable)]
+struct VecEnv {
+    inner: RustVecEnv,
+    actions: Vec<f64>,
+}
+
+#[pymethods]
+impl VecEnv {
+    /// `num_envs` copies of env `id` with TOML overrides `config`.
+    #[new]
+    #[pyo3(signature = (id, num_envs, config = ""))]
+    fn new(id: &str, num_envs: usize, config: &str) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(value_error("num_envs must be at least 1"));
+        }
+        let envs = (0..num_envs)
+            .map(|_| make_with_config(id, config))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(value_error)?;
+        Ok(Self { inner: RustVecEnv::new(envs).map_err(value_error)?, actions: Vec::new() })
+    }
+
+    /// Resets every copy (copy i with seed + i); returns the observations (N × obs_dim).
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let n = self.inner.num_envs();
+        let obs = self.inner.reset(seed).map_err(value_error)?;
+        let d = obs.len() / n;
+        let flat = PyArray1::from_iter(py, obs.iter().map(|&v| v as f32));
+        flat.reshape([n, d])
+    }
+
+    /// Steps all copies with actions (N × act_dim floats, or N integers); returns
+    /// (obs, rewards, terminated, truncated, final_obs, has_final).
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        let n = self.inner.num_envs();
+        let space = self.inner.action_space().clone();
+        let dim = space.dim();
+        self.actions.clear();
+        match &space {
+            Space::Discrete { n: k } => {
+                let a: Vec<i64> = actions.extract().map_err(|_| value_error("actions must be N integers"))?;
+                if a.len() != n || a.iter().any(|&i| i < 0 || i as usize >= *k) {
+                    return Err(value_error(format!("give {n} actions in 0..{k}")));
+                }
+                self.actions.extend(a.iter().map(|&i| i as f64));
+            }
+            Space::Box { .. } => {
+                if let Ok(a) = actions.extract::<PyReadonlyArray2<'_, f32>>() {
+                    self.actions.extend(a.as_array().iter().map(|&v| v as f64));
+                } else if let Ok(a) = actions.extract::<PyReadonlyArray2<'_, f64>>() {
+                    self.actions.extend(a.as_array().iter().copied());
+                } else {
+                    let a: Vec<Vec<f64>> =
+                        actions.extract().map_err(|_| value_error("actions must be an N × act_dim array"))?;
+                    self.actions.extend(a.into_iter().flatten());
+                }
+                if self.actions.len() != n * dim {
+                    return Err(value_error(format!("give an array of shape ({n}, {dim})")));
+                }
+            }
+        }
+        let acts: Vec<Action<'_>> = self.actions.chunks(dim).map(|a| to_env_action(&space, a)).collect();
+        let step = self.inner.step(&acts).map_err(value_error)?;
+        let d = step.observations.len() / n;
+        let obs = PyArray1::from_iter(py, step.observations.iter().map(|&v| v as f32)).reshape([n, d])?;
+        let rewards = PyArray1::from_slice(py, step.rewards);
+        let terminated = PyArray1::from_slice(py, step.terminated);
+        let truncated = PyArray1::from_slice(py, step.truncated);
+        let mut finals = vec![0.0f32; n * d];
+        let mut has = vec![false; n];
+        for i in 0..n {
+            if let Some(f) = self.inner.final_observation(i) {
+                has[i] = true;
+                for (dst, src) in finals[i * d..(i + 1) * d].iter_mut().zip(f) {
+                    *dst = *src as f32;
+                }
+            }
+        }
+        let finals = PyArray1::from_vec(py, finals).reshape([n, d])?;
+        Ok((obs, rewards, terminated, truncated, finals, PyArray1::from_vec(py, has)))
+    }
+
+    /// Number of copies.
+    fn num_envs(&self) -> usize {
+        self.inner.num_envs()
+    }
+}
+
+/// Every registered id with (description, horizon).
+#[pyfunction]
+fn env_ids() -> Vec<(&'static str, &'static str, usize)> {
+    registered().iter().map(|s| (s.id, s.description, s.horizon)).collect()
+}
+
+/// The LQR gain K (m × n) for env `id`: continuous, or discrete with step `dt` (default: the
+/// env's control interval).
+#[pyfunction]
+#[pyo3(signature = (env_id, discrete = false, dt = None, q = None, r = None))]
+fn lqr<'py>(
+    py: Python<'py>,
+    env_id: &str,
+    discrete: bool,
+    dt: Option<f64>,
+    q: Option<Vec<f64>>,
+    r: Option<Vec<f64>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    use regulus::control::{Design, Lqr};
+    let env = make_with_config(env_id, "").map_err(value_error)?;
+    let design = if discrete { Design::Discrete { dt: dt.unwrap_or(env.dt()) } } else { Design::Continuous };
+    let lqr = Lqr::for_env(env.as_ref(), q.as_deref(), r.as_deref(), design).map_err(value_error)?;
+    let (m, n) = lqr.k.shape();
+    let rows: Vec<Vec<f64>> = (0..m).map(|i| (0..n).map(|j| lqr.k[(i, j)]).collect()).collect();
+    PyArray2::from_vec2(py, &rows).map_err(value_error)
+}
+
+/// Solves the slides' gridworld (`mdp = "gridworld"`) or a graph MDP file with `method`
+/// ("vi", "pi", "lp"); returns (values, policy) with one entry per state (policy: action
+/// name or None).
+#[pyfunction]
+#[pyo3(signature = (mdp = "gridworld", method = "vi", gamma = None, noise = None))]
+fn solve(
+    mdp: &str,
+    method: &str,
+    gamma: Option<f64>,
+    noise: Option<f64>,
+) -> PyResult<(Vec<f64>, Vec<Option<String>>)> {
+    use regulus::mdp::gridworld::{Gridworld, GridworldConfig};
+    use regulus::mdp::{graph::GraphMdp, lp, policy_iteration, value_iteration};
+    let model = if mdp == "gridworld" {
+        let mut cfg = GridworldConfig::default();
+        if let Some(g) = gamma {
+            cfg.gamma = g;
+        }
+        if let Some(n) = noise {
+            cfg.noise = n;
+        }
+        Gridworld::new(&cfg).map_err(value_error)?.into_mdp()
+    } else {
+        let g = GraphMdp::from_path(std::path::Path::new(mdp)).map_err(value_error)?;
+        match gamma {
+            Some(gm) => g.with_gamma(gm).map_err(value_error)?.into_mdp(),
+            None => g.into_mdp(),
+        }
+    };
+    let solution = match method {
+        "vi" => value_iteration::value_iteration(&model, &Default::default()).map_err(value_error)?.solution,
+        "pi" => {
+            policy_iteration::policy_iteration(&model, &Default::default()).map_err(value_error)?.solution
+        }
+        "lp" => lp::solve_lp(&model).map_err(value_error)?,
+        other => return Err(value_error(format!("unknown method `{other}`; use vi, pi or lp"))),
+    };
+    let policy = (0..model.n_states())
+        .map(|s| solution.policy[s].map(|a| model.action_name(s, a).to_string()))
+        .collect();
+    Ok((solution.values, policy))
+}
+
+/// Trains `agent` on `env_id` into the run directory `out`, with the TOML `config` text
+/// (empty: the agent's defaults). The GIL is released while training; `callback`, if given,
+/// is called with a dict after every episode and stops the run when it returns False.
+/// Returns a dict summary.
+#[pyfunction]
+#[pyo3(signature = (env_id, agent, out, config = "", callback = None))]
+fn train(
+    py: Python<'_>,
+    env_id: &str,
+    agent: &str,
+    out: &str,
+    config: &str,
+    callback: Option<PyObject>,
+) -> PyResult<PyObject> {
+    use regulus::train::run::{self, TrainConfig};
+    let mut table: toml::Table = toml::from_str(config).map_err(value_error)?;
+    table.insert("env".into(), toml::Value::String(env_id.into()));
+    table.insert("agent".into(), toml::Value::String(agent.into()));
+    let config =
+        TrainConfig::from_toml(&toml::to_string(&table).map_err(value_error)?).map_err(value_error)?;
+    let out = std::path::PathBuf::from(out);
+    let summary = py
+        .allow_threads(|| {
+            let mut progress = |p: &regulus::train::Progress| {
+                let Some(cb) = &callback else { return ControlFlow::Continue(()) };
+                Python::with_gil(|py| {
+                    let d = PyDict::new(py);
+                    let _ = d.set_item("step", p.step);
+                    let _ = d.set_item("episodes", p.episodes);
+                    let _ = d.set_item("episode_return", p.last_return);
+                    let _ = d.set_item("last_eval", p.last_eval);
+                    match cb.call1(py, (d,)) {
+                        Ok(r) if r.bind(py).extract::<bool>().ok() == Some(false) => ControlFlow::Break(()),
+                        Ok(_) => ControlFlow::Continue(()),
+                        Err(e) => {
+                            e.print(py);
+                            ControlFlow::Break(())
+                        }
+                    }
+                })
+            };
+            run::start(&config, &out, &mut progress)
+        })
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("steps", summary.steps)?;
+    d.set_item("episodes", summary.episodes)?;
+    d.set_item("last_eval", summary.last_eval)?;
+    d.set_item("seconds", summary.seconds)?;
+    d.set_item("run_dir", out.to_string_lossy().into_owned())?;
+    Ok(d.into_any().unbind())
+}
+
+/// A trained policy loaded from a run directory.
+#[pyclass(module = "regulus._core", unsendable)]
+struct Policy {
+    policy: Box<dyn regulus::agent::Policy>,
+    space: Space,
+    action: Vec<f64>,
+    env_id: String,
+}
+
+#[pymethods]
+impl Policy {
+    /// The deterministic action for `obs` (an int for discrete actions, else a float64 array).
+    fn predict(&mut self, py: Python<'_>, obs: Vec<f64>) -> PyResult<PyObject> {
+        self.policy.act(&obs, &[], &mut self.action).map_err(value_error)?;
+        Ok(match self.space {
+            Space::Discrete { .. } => (self.action[0] as usize).into_pyobject(py)?.into_any().unbind(),
+            Space::Box { .. } => PyArray1::from_slice(py, &self.action).into_any().unbind(),
+        })
+    }
+
+    /// The env id the policy was trained on.
+    #[getter]
+    fn env_id(&self) -> &str {
+        &self.env_id
+    }
+}
+
+/// Loads the trained policy of a run directory.
+#[pyfunction]
+fn load(run_dir: &str) -> PyResult<Policy> {
+    let run = regulus::train::run::load_policy(std::path::Path::new(run_dir)).map_err(value_error)?;
+    let space = run.env.action_space().clone();
+    Ok(Policy { action: vec![0.0; space.dim()], policy: run.policy, space, env_id: run.config.env })
+}
+
+/// The native module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Env>()?;
+    m.add_class::<VecEnv>()?;
+    m.add_class::<Policy>()?;
+    m.add_function(wrap_pyfunction!(env_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(lqr, m)?)?;
+    m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(train, m)?)?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    Ok(())
+}

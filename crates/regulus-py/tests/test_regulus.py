@@ -1,0 +1,128 @@
+"""regulus from Python: Gymnasium compliance, the native vector env, LQR, MDP solvers and
+training, and regulus's Pendulum-v1 against Gymnasium's own."""
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import regulus
+
+
+def checker_warnings(env):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env, skip_render_check=True)
+    return [str(w.message) for w in caught]
+
+
+@pytest.mark.parametrize("env_id", [i for i in regulus.env_ids() if i not in ("Pendulum-v1", "CartPole-v1")])
+def test_every_regulus_env_passes_gymnasium_check_env_without_warnings(env_id):
+    assert checker_warnings(regulus.RegulusEnv(env_id)) == []
+
+
+@pytest.mark.parametrize("env_id", ["Pendulum-v1", "CartPole-v1"])
+def test_ports_warn_exactly_as_gymnasiums_own_envs(env_id):
+    # The ports keep Gymnasium's spaces, so the checker says of them what it says of the originals.
+    assert checker_warnings(regulus.RegulusEnv(env_id)) == checker_warnings(gym.make(env_id).unwrapped)
+
+
+def test_gym_make_and_exact_initial_state():
+    env = gym.make("regulus/cartpole-balance-v0")
+    obs, info = env.reset(seed=3, options={"state": [0.0, 0.0, 0.1, 0.0]})
+    assert obs.dtype == np.float32 and obs.shape == (5,)
+    assert np.allclose(obs[2:4], [np.sin(0.1), np.cos(0.1)], atol=1e-7)
+    obs, reward, terminated, truncated, info = env.step(np.array([0.0], dtype=np.float32))
+    assert isinstance(reward, float) and not terminated and not truncated
+    assert info["state"].shape == (4,)
+
+
+def test_same_seed_same_episode():
+    def run(seed):
+        env = gym.make("regulus/furuta-balance-v0")
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(20):
+            out.append(env.step(np.array([0.3], dtype=np.float32))[0])
+        return np.array(out)
+
+    assert np.array_equal(run(1), run(1))
+    assert not np.array_equal(run(1), run(2))
+
+
+def test_bad_input_raises_value_errors():
+    with pytest.raises(ValueError, match="cartpole-balance"):
+        regulus.RegulusEnv("cartpol")
+    env = regulus.RegulusEnv("cartpole-balance")
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step(np.array([np.nan], dtype=np.float32))
+    with pytest.raises(ValueError, match="x, x_dot, theta, theta_dot"):
+        env.reset(options={"state": [1.0, 2.0]})
+    with pytest.raises(ValueError, match="mas"):
+        regulus.RegulusEnv("pendulum-balance", config="[plant]\nmas = 2.0")
+
+
+def test_pendulum_v1_matches_gymnasium():
+    ours = gym.make("regulus/Pendulum-v1-v0")
+    theirs = gym.make("Pendulum-v1")
+    rng = np.random.default_rng(0)
+    ours.reset(seed=0, options={"state": [2.0, -0.5]})
+    theirs.reset(seed=0)
+    theirs.unwrapped.state = np.array([2.0, -0.5])
+    for _ in range(200):
+        a = rng.uniform(-2, 2, size=(1,)).astype(np.float32)
+        o1, r1, te1, tr1, _ = ours.step(a)
+        o2, r2, te2, tr2, _ = theirs.step(a)
+        assert np.allclose(o1, o2, atol=1e-5)
+        assert abs(r1 - r2) < 1e-5
+        assert (te1, tr1) == (te2, tr2)
+    assert tr1
+
+
+def test_native_vector_env_autoresets_in_the_same_step():
+    venv = regulus.RegulusVectorEnv("CartPole-v1", 4)
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (4, 4)
+    ended = False
+    for _ in range(200):
+        obs, rewards, terminated, truncated, info = venv.step(np.ones(4, dtype=np.int64))
+        if terminated.any():
+            i = int(np.argmax(terminated))
+            assert info["_final_obs"][i]
+            assert abs(info["final_obs"][i][2]) > 0.2 and abs(obs[i][2]) <= 0.05
+            ended = True
+            break
+    assert ended
+
+
+def test_lqr_gain_is_the_thesis_gain():
+    k = regulus.lqr("pendulum-balance", discrete=True, dt=0.025)
+    assert k.shape == (1, 2)
+    assert np.allclose(np.abs(k[0]), [19.3141, 6.2241], atol=1e-4)
+    with pytest.raises(ValueError):
+        regulus.lqr("CartPole-v1")
+
+
+def test_solve_gridworld():
+    values, policy = regulus.solve("gridworld", "vi")
+    values_lp, _ = regulus.solve("gridworld", "lp")
+    assert np.allclose(values, values_lp, atol=1e-8)
+    assert max(values) == pytest.approx(1.0)
+
+
+def test_train_load_and_predict(tmp_path):
+    seen = []
+    summary = regulus.train(
+        "CartPole-v1", "dqn", str(tmp_path / "run"),
+        config="[loop]\ntotal_steps = 3000\nlearning_starts = 500\neval_every = 0\n",
+        callback=lambda m: seen.append(m["step"]),
+    )
+    assert summary["steps"] == 3000 and seen and seen == sorted(seen)
+    policy = regulus.load(summary["run_dir"])
+    assert policy.predict([0.0, 0.0, 0.01, 0.0]) in (0, 1)
+    # A callback returning False stops the run.
+    stopped = regulus.train("CartPole-v1", "dqn", str(tmp_path / "run2"),
+                            config="[loop]\ntotal_steps = 3000\neval_every = 0\n", callback=lambda m: False)
+    assert stopped["steps"] < 3000
