@@ -25,6 +25,48 @@ macro_rules! delegate {
     (@one task) => { fn task(&self) -> Option<&Task> { self.inner.task() } };
 }
 
+/// Implements [`Env`] for a wrapper that keeps its own observation in `self.buffer`, filled
+/// from the inner env's by `self.transform()` after every reset and step (`self.on_reset(seed)`
+/// runs first on a reset).
+macro_rules! observation_wrapper {
+    ($ty:ty) => {
+        impl Env for $ty {
+            delegate!(
+                id,
+                observation_space,
+                action_space,
+                state,
+                state_names,
+                action_names,
+                applied_action,
+                dt,
+                max_episode_steps,
+                plant,
+                task
+            );
+            fn observation(&self) -> &[f64] {
+                &self.buffer
+            }
+            fn reset(
+                &mut self,
+                seed: Option<u64>,
+                options: &ResetOptions,
+            ) -> Result<(&[f64], Info), EnvError> {
+                self.on_reset(seed);
+                let (_, info) = self.inner.reset(seed, options)?;
+                self.transform();
+                Ok((&self.buffer, info))
+            }
+            fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+                let s = self.inner.step(action)?;
+                let (reward, terminated, truncated, info) = (s.reward, s.terminated, s.truncated, s.info);
+                self.transform();
+                Ok(Step { obs: &self.buffer, reward, terminated, truncated, info })
+            }
+        }
+    };
+}
+
 /// Truncates episodes after `max_steps` steps (Gymnasium's `TimeLimit`: `truncated` is set on
 /// the step that reaches the limit, even if that step also terminates).
 pub struct TimeLimit {
@@ -301,46 +343,21 @@ impl ObservationNoise {
         Ok(Self { inner, noise, rng: Pcg64Mcg::seed_from_u64(0x5eed), buffer: vec![0.0; dim] })
     }
 
-    fn corrupt(&mut self) {
+    fn on_reset(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            // Decorrelate from the env's own generator, which gets the same seed.
+            self.rng = Pcg64Mcg::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
+        }
+    }
+
+    fn transform(&mut self) {
         for ((b, o), n) in self.buffer.iter_mut().zip(self.inner.observation()).zip(&self.noise) {
             *b = o + n.sample(&mut self.rng);
         }
     }
 }
 
-impl Env for ObservationNoise {
-    delegate!(
-        id,
-        observation_space,
-        action_space,
-        state,
-        state_names,
-        action_names,
-        applied_action,
-        dt,
-        max_episode_steps,
-        plant,
-        task
-    );
-    fn observation(&self) -> &[f64] {
-        &self.buffer
-    }
-    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
-        if let Some(seed) = seed {
-            // Decorrelate from the env's own generator, which gets the same seed.
-            self.rng = Pcg64Mcg::seed_from_u64(seed ^ 0x9E37_79B9_7F4A_7C15);
-        }
-        let (_, info) = self.inner.reset(seed, options)?;
-        self.corrupt();
-        Ok((&self.buffer, info))
-    }
-    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
-        let s = self.inner.step(action)?;
-        let (reward, terminated, truncated, info) = (s.reward, s.terminated, s.truncated, s.info);
-        self.corrupt();
-        Ok(Step { obs: &self.buffer, reward, terminated, truncated, info })
-    }
-}
+observation_wrapper!(ObservationNoise);
 
 /// Normalizes observations by a running mean and variance (Gymnasium's
 /// `NormalizeObservation`): o′ = (o − μ) / √(σ² + ε), with the statistics updated from every
@@ -377,7 +394,9 @@ impl NormalizeObservation {
         (&self.mean, &self.var)
     }
 
-    fn normalize(&mut self) {
+    fn on_reset(&mut self, _seed: Option<u64>) {}
+
+    fn transform(&mut self) {
         let obs = self.inner.observation();
         if self.training {
             // Chan et al.'s parallel update with a batch of one, as RunningMeanStd does.
@@ -395,32 +414,4 @@ impl NormalizeObservation {
     }
 }
 
-impl Env for NormalizeObservation {
-    delegate!(
-        id,
-        observation_space,
-        action_space,
-        state,
-        state_names,
-        action_names,
-        applied_action,
-        dt,
-        max_episode_steps,
-        plant,
-        task
-    );
-    fn observation(&self) -> &[f64] {
-        &self.buffer
-    }
-    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
-        let (_, info) = self.inner.reset(seed, options)?;
-        self.normalize();
-        Ok((&self.buffer, info))
-    }
-    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
-        let s = self.inner.step(action)?;
-        let (reward, terminated, truncated, info) = (s.reward, s.terminated, s.truncated, s.info);
-        self.normalize();
-        Ok(Step { obs: &self.buffer, reward, terminated, truncated, info })
-    }
-}
+observation_wrapper!(NormalizeObservation);
