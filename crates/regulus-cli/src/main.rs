@@ -4,6 +4,7 @@ mod envs;
 mod files;
 mod lqr;
 mod plot;
+mod plot_robot;
 mod simulate;
 mod solve;
 mod study;

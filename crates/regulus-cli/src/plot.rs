@@ -13,7 +13,7 @@ use std::sync::Once;
 static FONT: Once = Once::new();
 
 /// Registers the bundled DejaVu Sans as the sans-serif font (no system fonts needed).
-fn register_font() {
+pub(crate) fn register_font() {
     FONT.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
         // Registration only fails on a malformed font, and the bundled one is well formed.

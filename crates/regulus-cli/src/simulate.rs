@@ -92,7 +92,7 @@ pub fn trajectory_csv(env: &dyn Env, trajectory: &Trajectory) -> String {
 /// Runs `regulus simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let run_dir = std::path::Path::new(&args.policy);
-    let (mut env, mut policy) = if run_dir.join("config.toml").exists() {
+    let (mut env, mut policy, env_config, trained) = if run_dir.join("config.toml").exists() {
         let regulus::train::run::TrainedRun { policy, env, config } =
             regulus::train::run::load_policy(run_dir)?;
         if config.env != args.env {
@@ -109,11 +109,16 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 "--config cannot change the env of a trained run; its env comes from the run's config.toml"
             );
         }
-        (env, policy)
+        let env_config = config.env_config.as_ref().map(toml::to_string).transpose()?.unwrap_or_default();
+        (env, policy, env_config, true)
     } else {
         let env = build_env(&args.env, args.config.as_ref())?;
         let policy = build_policy(&args.policy, env.as_ref(), args.seed, args.discrete)?;
-        (env, policy)
+        let env_config = match &args.config {
+            Some(p) => std::fs::read_to_string(p)?,
+            None => String::new(),
+        };
+        (env, policy, env_config, false)
     };
     let steps = args.steps.or(env.max_episode_steps()).unwrap_or(1000);
     if steps == 0 {
@@ -127,7 +132,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     if let Some(path) = &args.plot {
         let title = format!("{} — policy {}", args.env, policy.name());
-        plot::trajectory(path, &title, env.as_ref(), &trajectory)?;
+        if args.env.starts_with("robot-") {
+            crate::plot_robot::episode_with_config(path, &title, env.as_ref(), &env_config, &trajectory)?;
+            if trained {
+                let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+                let strip = path.with_file_name(format!("{stem}-strip.png"));
+                crate::plot_robot::strip(&strip, &title, env.as_ref(), &env_config, &trajectory, 6)?;
+                eprintln!("wrote {}", strip.display());
+            }
+        } else {
+            plot::trajectory(path, &title, env.as_ref(), &trajectory)?;
+        }
         eprintln!("wrote {}", path.display());
     }
     let last = trajectory.steps.last();

@@ -1,7 +1,12 @@
 //! Everything that acts is a [`Policy`]: random, zero, LQR, a trained actor, the hybrid — so
 //! every evaluation and study can compare any of them on the same env.
 
+pub mod actor_critic;
+pub mod ddpg;
 pub mod dqn;
+pub mod ppo;
+pub mod sac;
+pub mod td3;
 
 use crate::env::{Action, Env, EnvError, Space};
 use rand::SeedableRng;

@@ -17,6 +17,7 @@
 
 pub mod gym;
 pub mod registry;
+pub mod robot;
 pub mod space;
 pub mod task;
 pub mod vec;

@@ -10,10 +10,13 @@
 //! | `furuta-swingup` | Furuta, Table 1 parameters, cost of §3.4.1 | 400 | hanging, θ = π ± 0.05 | never |
 //! | `Pendulum-v1` | Gymnasium port | 200 | Gymnasium's | never |
 //! | `CartPole-v1` | Gymnasium port | 500 | Gymnasium's | Gymnasium's |
+//! | `robot-nav` | diff-drive robot, 10-beam lidar, map `stage` (survey §1); Δt = 0.1 s | 500 | start, goal random in free space | collision or arrival |
+//! | `robot-nav-discrete` | the same, 5 turn rates at 0.15 m/s (TurtleBot3 DQN) | 500 | as `robot-nav` | collision or arrival |
 //!
-//! All thesis envs use Δt = 0.025 s and adaptive RK4. The offsets make rewards mostly
-//! positive where an episode can end early (thesis §2.8): 5 exceeds the cost of a 45° tilt, 20
-//! that of hanging at rest. The §3.4.1 Furuta swing-up cost is printed with φ̇ and θ̇ twice
+//! All thesis envs use Δt = 0.025 s and adaptive RK4; for the robot envs see [`super::robot`],
+//! whose config keys are those of [`RobotNavConfig`](super::robot::RobotNavConfig). The offsets
+//! make rewards mostly positive where an episode can end early (thesis §2.8): 5 exceeds the cost
+//! of a 45° tilt, 20 that of hanging at rest. The §3.4.1 Furuta swing-up cost is printed with φ̇ and θ̇ twice
 //! (`0.3φ̇² + 0.03θ̇² + 10θ² + 1.0θ̇² + 0.0001u²`); it is read as
 //! 0.3φ² + 0.03φ̇² + 10θ² + θ̇² + 0.0001u², the balance cost's pattern with a heavier θ.
 //!
@@ -29,6 +32,7 @@
 //! ```
 
 use super::gym::{CartPoleV1, PendulumV1};
+use super::robot::RobotNav;
 use super::wrappers::TimeLimit;
 use super::{Env, EnvError, PlantEnv, Task};
 use crate::plant::{
@@ -49,7 +53,7 @@ pub struct EnvSpec {
     pub horizon: usize,
 }
 
-const SPECS: [EnvSpec; 8] = [
+const SPECS: [EnvSpec; 10] = [
     EnvSpec {
         id: "pendulum-balance",
         description: "simple pendulum, balance upright from up to 45° (thesis §3.3.1)",
@@ -82,6 +86,16 @@ const SPECS: [EnvSpec; 8] = [
     },
     EnvSpec { id: "Pendulum-v1", description: "exact port of Gymnasium's Pendulum-v1", horizon: 200 },
     EnvSpec { id: "CartPole-v1", description: "exact port of Gymnasium's CartPole-v1", horizon: 500 },
+    EnvSpec {
+        id: "robot-nav",
+        description: "differential-drive robot to a goal by laser ranges, continuous (v, ω) (survey §1)",
+        horizon: 500,
+    },
+    EnvSpec {
+        id: "robot-nav-discrete",
+        description: "differential-drive robot to a goal by laser ranges, 5 turn rates (TurtleBot3 DQN)",
+        horizon: 500,
+    },
 ];
 
 /// Every registered env.
@@ -206,6 +220,11 @@ pub fn make_with_config(id: &str, config: &str) -> Result<Box<dyn Env>, EnvError
                 }
             };
             build(id, Box::new(plant), task, cfg.dt, cfg.integrator, cfg.task)?
+        }
+        "robot-nav" | "robot-nav-discrete" => {
+            let nav = RobotNav::from_config(id, config)?;
+            let horizon = nav.config().task.horizon;
+            return Ok(Box::new(TimeLimit::new(Box::new(nav), horizon)?));
         }
         _ => unreachable!("every id in SPECS has a builder"),
     };

@@ -5,11 +5,13 @@
 //! integrators in [`integrate`] advance them without allocating.
 
 pub mod cartpole;
+pub mod diff_drive;
 pub mod furuta;
 pub mod integrate;
 pub mod pendulum;
 
 pub use cartpole::{CartPole, CartPoleParams};
+pub use diff_drive::{DiffDrive, DiffDriveParams};
 pub use furuta::{Furuta, FurutaParams};
 pub use integrate::{IntegrationError, Integrator};
 pub use pendulum::{Pendulum, PendulumParams};

@@ -16,6 +16,7 @@
 
 pub mod checkpoint;
 pub mod metrics;
+pub mod on_policy;
 pub mod run;
 
 use crate::agent::{to_env_action, Agent, Policy};

@@ -8,11 +8,17 @@ use super::checkpoint;
 use super::{
     create_run_dir, io_err, train, LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary,
 };
+use crate::agent::ddpg::{Ddpg, DdpgConfig};
 use crate::agent::dqn::{Dqn, DqnConfig};
+use crate::agent::ppo::{Ppo, PpoConfig};
+use crate::agent::sac::{Sac, SacConfig};
+use crate::agent::td3::{Td3, Td3Config};
 use crate::agent::{Agent, Policy};
 use crate::env::wrappers::DiscretizeActions;
+use crate::env::VecEnv;
 use crate::env::{make_with_config, Env, Space};
-use crate::replay::ReplayConfig;
+use crate::replay::PrioritizedConfig;
+use crate::replay::{ReplayBuffer, ReplayConfig};
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -45,15 +51,32 @@ pub struct TrainConfig {
     /// DQN hyperparameters (with `agent = "dqn"`).
     #[serde(default)]
     pub dqn: Option<DqnConfig>,
+    /// DDPG hyperparameters (with `agent = "ddpg"` or `"ddpg-per"`).
+    #[serde(default)]
+    pub ddpg: Option<DdpgConfig>,
+    /// TD3 hyperparameters (with `agent = "td3"`).
+    #[serde(default)]
+    pub td3: Option<Td3Config>,
+    /// SAC hyperparameters (with `agent = "sac"`).
+    #[serde(default)]
+    pub sac: Option<SacConfig>,
+    /// PPO hyperparameters (with `agent = "ppo"`; trained by the on-policy loop).
+    #[serde(default)]
+    pub ppo: Option<PpoConfig>,
 }
 
-/// The agents `regulus train` knows.
-pub const AGENTS: [&str; 1] = ["dqn"];
+/// The agents `regulus train` knows. `ddpg-per` is DDPG with rank-based prioritized replay
+/// (survey §3.2) unless the config names another buffer.
+pub const AGENTS: [&str; 6] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo"];
 
 impl TrainConfig {
     /// Parses TOML text, naming the offending key on error.
     pub fn from_toml(text: &str) -> Result<Self, TrainError> {
-        let config: Self = toml::from_str(text).map_err(|e| TrainError::Config(e.message().to_string()))?;
+        let mut config: Self =
+            toml::from_str(text).map_err(|e| TrainError::Config(e.message().to_string()))?;
+        if config.agent == "ddpg-per" && config.replay == ReplayConfig::Uniform {
+            config.replay = ReplayConfig::Rank(PrioritizedConfig::default());
+        }
         config.validate()?;
         Ok(config)
     }
@@ -75,6 +98,20 @@ impl TrainConfig {
         self.loop_config.validate()?;
         if let Some(d) = &self.dqn {
             d.validate().map_err(TrainError::Config)?;
+        }
+        let sections = [
+            ("dqn", self.dqn.is_some()),
+            ("ddpg", self.ddpg.is_some()),
+            ("td3", self.td3.is_some()),
+            ("sac", self.sac.is_some()),
+            ("ppo", self.ppo.is_some()),
+        ];
+        let own = if self.agent == "ddpg-per" { "ddpg" } else { self.agent.as_str() };
+        if let Some((other, _)) = sections.iter().find(|(name, set)| *set && *name != own) {
+            return Err(TrainError::Config(format!(
+                "the config has a [{other}] section but trains agent `{}`; rename the section to [{own}] or set agent = \"{other}\"",
+                self.agent
+            )));
         }
         Ok(())
     }
@@ -115,7 +152,101 @@ impl TrainConfig {
                     .map_err(TrainError::Config)?;
                 Ok(Box::new(agent))
             }
+            "ddpg" | "ddpg-per" | "td3" | "sac" => {
+                let (low, high) = continuous_bounds(env, &self.agent)?;
+                let (steps, seed) = (self.loop_config.total_steps, self.seed ^ 0xA6E7);
+                let agent: Box<dyn Agent> = match self.agent.as_str() {
+                    "td3" => Box::new(
+                        Td3::new(self.td3.clone().unwrap_or_default(), obs_dim, &low, &high, steps, seed)
+                            .map_err(TrainError::Config)?,
+                    ),
+                    "sac" => Box::new(
+                        Sac::new(self.sac.clone().unwrap_or_default(), obs_dim, &low, &high, steps, seed)
+                            .map_err(TrainError::Config)?,
+                    ),
+                    _ => Box::new(
+                        Ddpg::new(self.ddpg.clone().unwrap_or_default(), obs_dim, &low, &high, steps, seed)
+                            .map_err(TrainError::Config)?,
+                    ),
+                };
+                Ok(agent)
+            }
+            "ppo" => Ok(Box::new(self.make_ppo(env)?)),
             other => Err(TrainError::Config(format!("unknown agent `{other}`"))),
+        }
+    }
+
+    fn make_ppo(&self, env: &dyn Env) -> Result<Ppo, TrainError> {
+        let (low, high) = continuous_bounds(env, "ppo")?;
+        Ppo::new(
+            self.ppo.clone().unwrap_or_default(),
+            env.observation_space().dim(),
+            &low,
+            &high,
+            self.seed ^ 0xA6E7,
+        )
+        .map_err(TrainError::Config)
+    }
+
+    fn make_vec_env(&self) -> Result<VecEnv, TrainError> {
+        let n = self.ppo.clone().unwrap_or_default().n_envs;
+        let envs = (0..n).map(|_| self.make_env()).collect::<Result<Vec<_>, _>>()?;
+        Ok(VecEnv::new(envs)?)
+    }
+}
+
+fn continuous_bounds(env: &dyn Env, agent: &str) -> Result<(Vec<f64>, Vec<f64>), TrainError> {
+    match env.action_space() {
+        Space::Box { low, high } => Ok((low.clone(), high.clone())),
+        Space::Discrete { .. } => Err(TrainError::Config(format!(
+            "{agent} needs continuous actions but {} has a discrete action space; use dqn",
+            env.id()
+        ))),
+    }
+}
+
+/// An agent with the loop it trains in: the off-policy loop, or PPO's on-policy one.
+enum Learner {
+    OffPolicy(Box<dyn Agent>),
+    OnPolicy(Box<Ppo>),
+}
+
+impl Learner {
+    fn new(config: &TrainConfig, env: &dyn Env) -> Result<Self, TrainError> {
+        Ok(if config.agent == "ppo" {
+            Learner::OnPolicy(Box::new(config.make_ppo(env)?))
+        } else {
+            Learner::OffPolicy(config.make_agent(env)?)
+        })
+    }
+
+    fn agent_mut(&mut self) -> &mut dyn Agent {
+        match self {
+            Learner::OffPolicy(a) => a.as_mut(),
+            Learner::OnPolicy(p) => p.as_mut(),
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn train(
+        &mut self,
+        config: &TrainConfig,
+        env: &mut dyn Env,
+        eval_env: &mut dyn Env,
+        replay: &mut dyn ReplayBuffer,
+        state: &mut LoopState,
+        run: &RunDir,
+        progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<TrainSummary, TrainError> {
+        match self {
+            Learner::OnPolicy(ppo) => {
+                let mut envs = config.make_vec_env()?;
+                let lc = &config.loop_config;
+                crate::train::on_policy::train_ppo(lc, &mut envs, eval_env, ppo, state, Some(run), progress)
+            }
+            Learner::OffPolicy(agent) => {
+                train(&config.loop_config, env, eval_env, agent.as_mut(), replay, state, Some(run), progress)
+            }
         }
     }
 }
@@ -129,25 +260,18 @@ pub fn start(
     config.validate()?;
     let mut env = config.make_env()?;
     let mut eval_env = config.make_env()?;
-    let mut agent = config.make_agent(env.as_ref())?;
+    let mut learner = Learner::new(config, env.as_ref())?;
     let act_dim = env.action_space().dim();
+    // PPO keeps no replay buffer; a one-slot one stands in so both loops share a signature.
+    let capacity = if config.agent == "ppo" { 1 } else { config.loop_config.buffer_size };
     let mut replay = config
         .replay
-        .build(config.loop_config.buffer_size, env.observation_space().dim(), act_dim)
+        .build(capacity, env.observation_space().dim(), act_dim)
         .map_err(|e| TrainError::Config(e.to_string()))?;
     let dir = create_run_dir(out)?;
     checkpoint::write_atomic(&dir.config(), config.to_toml().as_bytes())?;
     let mut state = LoopState::new(config.seed);
-    train(
-        &config.loop_config,
-        env.as_mut(),
-        eval_env.as_mut(),
-        agent.as_mut(),
-        replay.as_mut(),
-        &mut state,
-        Some(&dir),
-        progress,
-    )
+    learner.train(config, env.as_mut(), eval_env.as_mut(), replay.as_mut(), &mut state, &dir, progress)
 }
 
 /// Reads the resolved config of a run directory.
@@ -174,25 +298,16 @@ pub fn resume(
     }
     let mut env = config.make_env()?;
     let mut eval_env = config.make_env()?;
-    let mut agent = config.make_agent(env.as_ref())?;
+    let mut learner = Learner::new(&config, env.as_ref())?;
     let run = RunDir { path: dir.to_path_buf() };
-    let restored = checkpoint::load(&run.checkpoint(), agent.as_mut(), true)?;
+    let restored = checkpoint::load(&run.checkpoint(), learner.agent_mut(), true)?;
     let mut state = restored.state;
     let mut replay = restored.replay.expect("asked for the replay buffer");
     if total_steps.is_some() {
         state.stopped = false;
         checkpoint::write_atomic(&run.config(), config.to_toml().as_bytes())?;
     }
-    train(
-        &config.loop_config,
-        env.as_mut(),
-        eval_env.as_mut(),
-        agent.as_mut(),
-        replay.as_mut(),
-        &mut state,
-        Some(&run),
-        progress,
-    )
+    learner.train(&config, env.as_mut(), eval_env.as_mut(), replay.as_mut(), &mut state, &run, progress)
 }
 
 /// A trained run loaded back: its deterministic policy, an env like the one it trained on,

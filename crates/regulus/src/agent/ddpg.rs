@@ -1,0 +1,142 @@
+//! Deep Deterministic Policy Gradient (thesis §2.7.1.2, pseudocode 2.4; Lillicrap et al.
+//! 2015), and with `replay = { kind = "rank" }` DDPG with rank-based prioritized experience
+//! replay (survey §3.2; Hou et al. 2017). Hyperparameters and their defaults follow
+//! Stable-Baselines3's `DDPG` (except `action_noise`, which SB3 leaves off by default).
+//!
+//! DDPG is TD3 with one critic, an actor update after every critic update and no target
+//! smoothing — how Stable-Baselines3 builds it too — so the algorithm lives once, in
+//! [`super::td3`]; this file maps pseudocode 2.4 onto it:
+//!
+//! | pseudocode 2.4 | where |
+//! |---|---|
+//! | 1–2 critic Q, actor μ, targets Q′, μ′ as copies | [`Td3::new`](super::td3::Td3::new) |
+//! | 3 replay memory R | the training loop's buffer ([`crate::replay`]) |
+//! | 5, 8 random process 𝒩, a_t = μ(s_t) + 𝒩_t | [`ActionNoise`]: Ornstein-Uhlenbeck or Gaussian |
+//! | 9–10 execute, store | [`crate::train::train`] |
+//! | 11 sample a minibatch | update step 1 (prioritized: by rank, with IS weights w_i) |
+//! | 12 y_i = r_i + γ Q′(s_{i+1}, μ′(s_{i+1})) | steps 2–3 with σ′ = 0 and one critic; (1 − d_i) stops at terminal states |
+//! | 13–14 critic on L = (1/N) Σ (y_i − Q(s_i, a_i))² | step 4, each term weighted by w_i; \|δ_i\| become the new priorities |
+//! | 15–16 actor on ∇_θ (1/N) Σ Q(s, μ(s)) | step 5, every update (d = 1) |
+//! | 18–20 soft target updates | step 6 |
+//!
+//! Batch or layer normalization of the original paper is not offered (the network engine has
+//! no normalization layers).
+
+use super::actor_critic::ActionNoise;
+use super::td3::{Td3, Td3Config};
+use super::{Agent, Policy, UpdateStats};
+use crate::replay::ReplayBuffer;
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+
+/// DDPG hyperparameters; defaults are Stable-Baselines3's `DDPG` (except `action_noise`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DdpgConfig {
+    /// Hidden layer widths of actor and critic (default [400, 300]).
+    pub hidden: Vec<usize>,
+    /// Adam learning rate of actor and critic (default 1e-3).
+    pub learning_rate: f64,
+    /// Minibatch size N (default 256).
+    pub batch_size: usize,
+    /// Discount γ (default 0.99).
+    pub gamma: f64,
+    /// Polyak coefficient τ of the soft target updates (default 0.005).
+    pub tau: f64,
+    /// Exploration noise (default Gaussian σ = 0.1; the DDPG paper used Ornstein-Uhlenbeck
+    /// with θ = 0.15, σ = 0.2).
+    pub action_noise: ActionNoise,
+    /// Clip the gradient norms of critic and actor to this (default: no clipping, as SB3).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_grad_norm: Option<f64>,
+}
+
+impl Default for DdpgConfig {
+    fn default() -> Self {
+        let td3 = Td3Config::default();
+        Self {
+            hidden: td3.hidden,
+            learning_rate: td3.learning_rate,
+            batch_size: td3.batch_size,
+            gamma: td3.gamma,
+            tau: td3.tau,
+            action_noise: td3.action_noise,
+            max_grad_norm: td3.max_grad_norm,
+        }
+    }
+}
+
+impl DdpgConfig {
+    /// The equivalent TD3 config: one critic, policy delay 1, no target smoothing.
+    pub fn to_td3(&self) -> Td3Config {
+        Td3Config {
+            hidden: self.hidden.clone(),
+            learning_rate: self.learning_rate,
+            batch_size: self.batch_size,
+            gamma: self.gamma,
+            tau: self.tau,
+            policy_delay: 1,
+            target_policy_noise: 0.0,
+            target_noise_clip: 0.0,
+            n_critics: 1,
+            action_noise: self.action_noise,
+            max_grad_norm: self.max_grad_norm,
+        }
+    }
+
+    /// Checks the hyperparameters.
+    pub fn validate(&self) -> Result<(), String> {
+        self.to_td3().validate_in("ddpg")
+    }
+}
+
+/// A DDPG agent: a [`Td3`] with one critic, no delay and no smoothing, named `ddpg`.
+pub struct Ddpg(Td3);
+
+impl Ddpg {
+    /// Builds the agent for actions in the box `[action_low, action_high]` (finite bounds).
+    /// `total_steps` is unused (no schedules).
+    pub fn new(
+        config: DdpgConfig,
+        obs_dim: usize,
+        action_low: &[f64],
+        action_high: &[f64],
+        total_steps: u64,
+        seed: u64,
+    ) -> Result<Self, String> {
+        Td3::build("ddpg", "ddpg", config.to_td3(), obs_dim, action_low, action_high, total_steps, seed)
+            .map(Ddpg)
+    }
+
+    /// The underlying TD3 machinery (networks, targets, [`Td3::td_targets`]).
+    pub fn inner(&self) -> &Td3 {
+        &self.0
+    }
+
+    /// The underlying TD3 machinery, writable.
+    pub fn inner_mut(&mut self) -> &mut Td3 {
+        &mut self.0
+    }
+}
+
+impl Agent for Ddpg {
+    fn name(&self) -> &'static str {
+        self.0.name()
+    }
+    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
+        self.0.act_explore(obs, step, action)
+    }
+    fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
+        self.0.update(replay, rng)
+    }
+    fn policy(&self) -> Box<dyn Policy> {
+        self.0.policy()
+    }
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        self.0.save(w)
+    }
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        self.0.load(r)
+    }
+}

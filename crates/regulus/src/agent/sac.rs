@@ -1,0 +1,653 @@
+//! Soft Actor-Critic (Haarnoja et al., 2018, "Soft Actor-Critic Algorithms and Applications",
+//! arXiv:1812.05905 v2, Algorithm 1) with a tanh-squashed Gaussian policy, twin critics with
+//! target networks, and automatic tuning of the entropy coefficient α towards a target entropy
+//! H̄ = −dim(A). Hyperparameters and their defaults follow Stable-Baselines3's `SAC`; the loop
+//! settings (buffer size 1e6, learning_starts 100, train_freq 1, gradient_steps 1 in SB3) come
+//! from the `[loop]` table of the run ([`crate::train::LoopConfig`]).
+//!
+//! One gradient step (Algorithm 1, in the order SB3 computes it):
+//! 1. sample a batch (o, a, r, o′, d) from the replay buffer;
+//! 2. draw ã ~ π(·|o) with the reparameterization ã = tanh(μ + σ ε) and its log π(ã|o);
+//! 3. **temperature step** (eq. 18): J(α) = E[−log α · (log π(ã|o) + H̄)], one Adam step on
+//!    log α; the α used in this step's losses is exp(log α) from *before* that step;
+//! 4. **soft Q targets** (eq. 3–5): ã′ ~ π(·|o′),
+//!    y = r + γ (1 − d) (min_j Q̄_j(o′, ã′) − α log π(ã′|o′)) with the target critics Q̄_j;
+//! 5. **critic step** (eq. 6): J_Q = ½ Σ_j E[(Q_j(o, a) − y)²], one Adam step per critic;
+//! 6. **policy step** (eq. 7 / 17): J_π = E[α log π(ã|o) − min_j Q_j(o, ã)] with the updated
+//!    critics, its gradient flowing through the critics' input into ã and through the
+//!    reparameterization into the actor;
+//! 7. **target step**: Q̄_j ← τ Q_j + (1 − τ) Q̄_j every `target_update_interval` updates.
+//!
+//! Actions: the policy acts in [−1, 1] (tanh), and [`Sac`] maps that linearly onto the env's
+//! action box `[action_low, action_high]` (SB3's `unscale_action`). The replay buffer stores
+//! env-unit actions (what the loop steps the env with); the critics see them mapped back to
+//! [−1, 1] (SB3 stores the scaled action instead — the same numbers).
+
+use super::{Agent, Policy, UpdateStats};
+use crate::env::EnvError;
+use crate::nn::{
+    clip_grad_norm, load_from, mse, polyak_update, save_to, Activation, Adam, AdamConfig, Cache, Mlp,
+    MlpSpec, TanhGaussian,
+};
+use crate::replay::{Batch, ReplayBuffer};
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+
+/// The entropy coefficient α: learned (`"auto"`, starting at 1, or `"auto_0.1"`, starting at
+/// 0.1 — SB3's spelling) or fixed (a number).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "EntCoefRepr", into = "EntCoefRepr")]
+pub enum EntCoef {
+    /// Learned by the temperature step, starting from `init`.
+    Auto {
+        /// α before the first update.
+        init: f64,
+    },
+    /// A constant α.
+    Fixed(f64),
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum EntCoefRepr {
+    Number(f64),
+    Text(String),
+}
+
+impl TryFrom<EntCoefRepr> for EntCoef {
+    type Error = String;
+    fn try_from(r: EntCoefRepr) -> Result<Self, String> {
+        match r {
+            EntCoefRepr::Number(v) => Ok(EntCoef::Fixed(v)),
+            EntCoefRepr::Text(s) if s == "auto" => Ok(EntCoef::Auto { init: 1.0 }),
+            EntCoefRepr::Text(s) => s
+                .strip_prefix("auto_")
+                .and_then(|v| v.parse::<f64>().ok())
+                .map(|init| EntCoef::Auto { init })
+                .ok_or_else(|| {
+                    format!("ent_coef = \"{s}\": write \"auto\", \"auto_<initial value>\" (e.g. \"auto_0.1\") or a number")
+                }),
+        }
+    }
+}
+
+impl From<EntCoef> for EntCoefRepr {
+    fn from(e: EntCoef) -> Self {
+        match e {
+            EntCoef::Auto { init: 1.0 } => EntCoefRepr::Text("auto".into()),
+            EntCoef::Auto { init } => EntCoefRepr::Text(format!("auto_{init}")),
+            EntCoef::Fixed(v) => EntCoefRepr::Number(v),
+        }
+    }
+}
+
+/// SAC hyperparameters; defaults are Stable-Baselines3's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SacConfig {
+    /// Hidden layer widths of the actor and of each critic (default [256, 256], ReLU).
+    pub hidden: Vec<usize>,
+    /// Adam learning rate of actor, critics and α (default 3e-4).
+    pub learning_rate: f64,
+    /// Batch size (default 256).
+    pub batch_size: usize,
+    /// Discount γ (default 0.99).
+    pub gamma: f64,
+    /// Polyak coefficient τ of the target critics (default 0.005).
+    pub tau: f64,
+    /// Entropy coefficient (default `"auto"`: learned, starting at 1).
+    pub ent_coef: EntCoef,
+    /// Target entropy H̄ of the temperature step (default: −dim(A)).
+    pub target_entropy: Option<f64>,
+    /// Move the target critics every this many updates (default 1).
+    pub target_update_interval: u64,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![256, 256],
+            learning_rate: 3e-4,
+            batch_size: 256,
+            gamma: 0.99,
+            tau: 0.005,
+            ent_coef: EntCoef::Auto { init: 1.0 },
+            target_entropy: None,
+            target_update_interval: 1,
+        }
+    }
+}
+
+impl SacConfig {
+    /// Checks the hyperparameters.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.hidden.contains(&0) {
+            return Err("sac.hidden: every layer needs at least one unit".into());
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!("sac.learning_rate = {} must be > 0", self.learning_rate));
+        }
+        if self.batch_size == 0 {
+            return Err("sac.batch_size must be at least 1".into());
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(format!("sac.gamma = {} must lie in [0, 1]", self.gamma));
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return Err(format!("sac.tau = {} must lie in (0, 1]", self.tau));
+        }
+        match self.ent_coef {
+            EntCoef::Auto { init } | EntCoef::Fixed(init) if !(init > 0.0 && init.is_finite()) => {
+                return Err(format!("sac.ent_coef: the coefficient {init} must be > 0"));
+            }
+            _ => {}
+        }
+        if self.target_entropy.is_some_and(|h| !h.is_finite()) {
+            return Err("sac.target_entropy must be finite".into());
+        }
+        if self.target_update_interval == 0 {
+            return Err("sac.target_update_interval must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Checks an action box and returns it as `(low, high)` in f32.
+pub(crate) fn check_action_box(low: &[f64], high: &[f64]) -> Result<(Vec<f32>, Vec<f32>), String> {
+    if low.is_empty() || low.len() != high.len() {
+        return Err(format!(
+            "the action box needs as many lower as upper bounds, and at least one (got {} and {})",
+            low.len(),
+            high.len()
+        ));
+    }
+    for (i, (l, h)) in low.iter().zip(high).enumerate() {
+        if !(l.is_finite() && h.is_finite() && l < h) {
+            return Err(format!(
+                "action coordinate {i} has bounds [{l}, {h}]; a continuous-action agent needs finite bounds with low < high"
+            ));
+        }
+    }
+    Ok((low.iter().map(|&v| v as f32).collect(), high.iter().map(|&v| v as f32).collect()))
+}
+
+/// Maps `a` in [−1, 1] to the box: `low + (a + 1)/2 · (high − low)`.
+pub(crate) fn unscale(a: f32, low: f32, high: f32) -> f64 {
+    low as f64 + 0.5 * (a as f64 + 1.0) * (high as f64 - low as f64)
+}
+
+/// A SAC agent for `obs_dim` observations and a continuous action box.
+pub struct Sac {
+    config: SacConfig,
+    obs_dim: usize,
+    act_dim: usize,
+    total_steps: u64,
+    low: Vec<f32>,
+    high: Vec<f32>,
+    target_entropy: f32,
+    actor: Mlp,
+    q1: Mlp,
+    q2: Mlp,
+    q1_target: Mlp,
+    q2_target: Mlp,
+    actor_adam: Adam,
+    q1_adam: Adam,
+    q2_adam: Adam,
+    /// log α as one parameter (SB3's `log_ent_coef`), with its own Adam.
+    log_alpha: [f32; 1],
+    alpha_adam: Adam,
+    updates: u64,
+    rng: Pcg64Mcg,
+    // Preallocated buffers of one update.
+    batch: Batch,
+    actor_cache: Cache,
+    q1_cache: Cache,
+    q2_cache: Cache,
+    head: TanhGaussian,
+    next_head: TanhGaussian,
+    next_raw: Vec<f32>,
+    q_in: Vec<f32>,
+    q1_out: Vec<f32>,
+    q2_out: Vec<f32>,
+    y: Vec<f32>,
+    grad_q: Vec<f32>,
+    grad_q_in: Vec<f32>,
+    grad_action: Vec<f32>,
+    grad_log_prob: Vec<f32>,
+    grad_raw: Vec<f32>,
+    actor_grads: Vec<f32>,
+    q1_grads: Vec<f32>,
+    q2_grads: Vec<f32>,
+    scratch_grads: Vec<f32>,
+    // Buffers of acting.
+    act_obs: Vec<f32>,
+    act_raw: Vec<f32>,
+    act_head: TanhGaussian,
+}
+
+fn actor_spec(obs_dim: usize, act_dim: usize, hidden: &[usize]) -> MlpSpec {
+    MlpSpec {
+        input: obs_dim,
+        hidden: hidden.to_vec(),
+        output: 2 * act_dim,
+        activation: Activation::Relu,
+        output_activation: Activation::Identity,
+    }
+}
+
+fn critic_spec(obs_dim: usize, act_dim: usize, hidden: &[usize]) -> MlpSpec {
+    MlpSpec {
+        input: obs_dim + act_dim,
+        hidden: hidden.to_vec(),
+        output: 1,
+        activation: Activation::Relu,
+        output_activation: Activation::Identity,
+    }
+}
+
+impl Sac {
+    /// Builds the agent for actions in the box `[action_low, action_high]` (finite bounds).
+    /// `total_steps` is the run's length (kept for learning-rate schedules; SB3's defaults use
+    /// none).
+    pub fn new(
+        config: SacConfig,
+        obs_dim: usize,
+        action_low: &[f64],
+        action_high: &[f64],
+        total_steps: u64,
+        seed: u64,
+    ) -> Result<Self, String> {
+        config.validate()?;
+        if obs_dim == 0 {
+            return Err("SAC needs at least one observation value".into());
+        }
+        let (low, high) = check_action_box(action_low, action_high)?;
+        let act_dim = low.len();
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        let a_spec = actor_spec(obs_dim, act_dim, &config.hidden);
+        let q_spec = critic_spec(obs_dim, act_dim, &config.hidden);
+        let actor = Mlp::new(a_spec.clone(), &mut rng);
+        let q1 = Mlp::new(q_spec.clone(), &mut rng);
+        let q2 = Mlp::new(q_spec.clone(), &mut rng);
+        let adam = |n| Adam::new(n, AdamConfig { lr: config.learning_rate as f32, ..AdamConfig::default() });
+        let b = config.batch_size;
+        let init_alpha = match config.ent_coef {
+            EntCoef::Auto { init } | EntCoef::Fixed(init) => init,
+        };
+        Ok(Self {
+            target_entropy: config.target_entropy.unwrap_or(-(act_dim as f64)) as f32,
+            actor_adam: adam(actor.num_params()),
+            q1_adam: adam(q1.num_params()),
+            q2_adam: adam(q2.num_params()),
+            log_alpha: [(init_alpha as f32).ln()],
+            alpha_adam: adam(1),
+            updates: 0,
+            batch: Batch::new(b, obs_dim, act_dim),
+            actor_cache: Cache::new(&a_spec, b),
+            q1_cache: Cache::new(&q_spec, b),
+            q2_cache: Cache::new(&q_spec, b),
+            head: TanhGaussian::new(act_dim, b),
+            next_head: TanhGaussian::new(act_dim, b),
+            next_raw: vec![0.0; b * 2 * act_dim],
+            q_in: vec![0.0; b * (obs_dim + act_dim)],
+            q1_out: vec![0.0; b],
+            q2_out: vec![0.0; b],
+            y: vec![0.0; b],
+            grad_q: vec![0.0; b],
+            grad_q_in: vec![0.0; b * (obs_dim + act_dim)],
+            grad_action: vec![0.0; b * act_dim],
+            grad_log_prob: vec![0.0; b],
+            grad_raw: vec![0.0; b * 2 * act_dim],
+            actor_grads: vec![0.0; actor.num_params()],
+            q1_grads: vec![0.0; q1.num_params()],
+            q2_grads: vec![0.0; q1.num_params()],
+            scratch_grads: vec![0.0; q1.num_params()],
+            act_obs: vec![0.0; obs_dim],
+            act_raw: vec![0.0; 2 * act_dim],
+            act_head: TanhGaussian::new(act_dim, 1),
+            q1_target: q1.clone(),
+            q2_target: q2.clone(),
+            actor,
+            q1,
+            q2,
+            config,
+            obs_dim,
+            act_dim,
+            total_steps,
+            low,
+            high,
+            rng,
+        })
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &SacConfig {
+        &self.config
+    }
+
+    /// The current entropy coefficient α.
+    pub fn ent_coef(&self) -> f64 {
+        match self.config.ent_coef {
+            EntCoef::Fixed(v) => v,
+            EntCoef::Auto { .. } => (self.log_alpha[0] as f64).exp(),
+        }
+    }
+
+    /// The target entropy H̄ of the temperature step.
+    pub fn target_entropy(&self) -> f64 {
+        self.target_entropy as f64
+    }
+
+    /// The actor network (output: means, then raw log σ).
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    /// The two online critics.
+    pub fn critics(&self) -> (&Mlp, &Mlp) {
+        (&self.q1, &self.q2)
+    }
+
+    /// The run length given at construction.
+    pub fn total_steps(&self) -> u64 {
+        self.total_steps
+    }
+
+    /// Writes the critic input rows `[o, a]` for observations `obs` and actions `act` in
+    /// [−1, 1] into `q_in`.
+    fn critic_input(obs: &[f32], act: &[f32], obs_dim: usize, act_dim: usize, q_in: &mut [f32]) {
+        for ((row, o), a) in q_in
+            .chunks_exact_mut(obs_dim + act_dim)
+            .zip(obs.chunks_exact(obs_dim))
+            .zip(act.chunks_exact(act_dim))
+        {
+            row[..obs_dim].copy_from_slice(o);
+            row[obs_dim..].copy_from_slice(a);
+        }
+    }
+}
+
+impl Agent for Sac {
+    fn name(&self) -> &'static str {
+        "sac"
+    }
+
+    fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
+        // a ~ π(·|o): a stochastic action from the squashed Gaussian, mapped onto the box.
+        self.act_obs.copy_from_slice(obs);
+        self.actor.predict(&self.act_obs, 1, &mut self.act_raw);
+        let (a, _) = self.act_head.sample(&self.act_raw, 1, &mut self.rng);
+        for (i, out) in action.iter_mut().enumerate() {
+            *out = unscale(a[i], self.low[i], self.high[i]);
+        }
+    }
+
+    fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
+        let (b, od, ad) = (self.config.batch_size, self.obs_dim, self.act_dim);
+        let gamma = self.config.gamma as f32;
+
+        // 1. Sample a batch; map its env-unit actions back to [−1, 1].
+        replay.sample(rng, &mut self.batch);
+        for row in self.batch.actions.chunks_exact_mut(ad) {
+            for (i, a) in row.iter_mut().enumerate() {
+                let (l, h) = (self.low[i], self.high[i]);
+                *a = 2.0 * (*a - l) / (h - l) - 1.0;
+            }
+        }
+
+        // 2. ã ~ π(·|o) by reparameterization, and log π(ã|o); the actor's cache and the
+        //    head keep what the policy step's backward pass needs.
+        let raw = self.actor.forward(&self.batch.obs, b, &mut self.actor_cache);
+        self.head.sample(raw, b, &mut self.rng);
+
+        // 3. Temperature step: ∂J(α)/∂log α = −mean(log π + H̄). The losses below use α from
+        //    before this step (as SB3 does).
+        let alpha = (self.log_alpha[0]).exp();
+        let alpha = match self.config.ent_coef {
+            EntCoef::Fixed(v) => v as f32,
+            EntCoef::Auto { .. } => {
+                let mean_gap =
+                    self.head.log_probs().iter().map(|&lp| (lp + self.target_entropy) as f64).sum::<f64>()
+                        / b as f64;
+                let grad = [-(mean_gap as f32)];
+                self.alpha_adam.step(&mut self.log_alpha, &grad);
+                alpha
+            }
+        };
+
+        // 4. Soft Q targets from the target critics, with ã′ ~ π(·|o′) from the current actor.
+        self.actor.predict(&self.batch.next_obs, b, &mut self.next_raw);
+        let (next_a, next_logp) = self.next_head.sample(&self.next_raw, b, &mut self.rng);
+        Self::critic_input(&self.batch.next_obs, next_a, od, ad, &mut self.q_in);
+        self.q1_target.predict(&self.q_in, b, &mut self.q1_out);
+        self.q2_target.predict(&self.q_in, b, &mut self.q2_out);
+        #[allow(clippy::needless_range_loop)]
+        for i in 0..b {
+            let soft_v = self.q1_out[i].min(self.q2_out[i]) - alpha * next_logp[i];
+            self.y[i] = self.batch.rewards[i] + gamma * (1.0 - self.batch.terminated[i]) * soft_v;
+        }
+
+        // 5. Critic step: J_Q = ½ Σ_j mse(Q_j(o, a), y).
+        Self::critic_input(&self.batch.obs, &self.batch.actions, od, ad, &mut self.q_in);
+        let mut critic_loss = 0.0f64;
+        let mut mean_q = 0.0f64;
+        let mut grad_norm = 0.0f64;
+        for (j, (net, cache, adam, grads)) in [
+            (&mut self.q1, &mut self.q1_cache, &mut self.q1_adam, &mut self.q1_grads),
+            (&mut self.q2, &mut self.q2_cache, &mut self.q2_adam, &mut self.q2_grads),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let q = net.forward(&self.q_in, b, cache);
+            if j == 0 {
+                mean_q = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+            }
+            critic_loss += 0.5 * mse(q, &self.y, None, &mut self.grad_q) as f64;
+            self.grad_q.iter_mut().for_each(|g| *g *= 0.5);
+            grads.fill(0.0);
+            net.backward(cache, &self.grad_q, grads, None);
+            // The norm only, for the log (SAC clips nothing).
+            grad_norm += (clip_grad_norm(grads, f32::INFINITY) as f64).powi(2);
+            adam.step(net.params_mut(), grads);
+        }
+
+        // 6. Policy step: J_π = mean(α log π(ã|o) − min_j Q_j(o, ã)) with the updated critics.
+        //    dJ/dQ_j is −1/B on the row's smaller critic (the first on ties, like torch.min);
+        //    dJ/dã sums what flows back through both critics' inputs; dJ/dlog π = α/B.
+        Self::critic_input(&self.batch.obs, self.head.actions(), od, ad, &mut self.q_in);
+        self.q1.forward(&self.q_in, b, &mut self.q1_cache);
+        self.q2.forward(&self.q_in, b, &mut self.q2_cache);
+        let inv_b = 1.0 / b as f32;
+        let mut actor_loss = 0.0f64;
+        {
+            let (q1, q2) = (self.q1_cache.output(), self.q2_cache.output());
+            for i in 0..b {
+                let min_q = q1[i].min(q2[i]);
+                actor_loss += (alpha * self.head.log_probs()[i] - min_q) as f64;
+                self.q1_out[i] = if q1[i] <= q2[i] { -inv_b } else { 0.0 };
+                self.q2_out[i] = if q1[i] <= q2[i] { 0.0 } else { -inv_b };
+            }
+        }
+        actor_loss /= b as f64;
+        self.grad_action.fill(0.0);
+        for (net, cache, grad_out) in
+            [(&self.q1, &mut self.q1_cache, &self.q1_out), (&self.q2, &mut self.q2_cache, &self.q2_out)]
+        {
+            self.scratch_grads.fill(0.0);
+            net.backward(cache, grad_out, &mut self.scratch_grads, Some(&mut self.grad_q_in));
+            for (ga, row) in self.grad_action.chunks_exact_mut(ad).zip(self.grad_q_in.chunks_exact(od + ad)) {
+                for (g, r) in ga.iter_mut().zip(&row[od..]) {
+                    *g += r;
+                }
+            }
+        }
+        self.grad_log_prob.fill(alpha * inv_b);
+        self.head.backward(&self.grad_action, &self.grad_log_prob, &mut self.grad_raw);
+        self.actor_grads.fill(0.0);
+        self.actor.backward(&mut self.actor_cache, &self.grad_raw, &mut self.actor_grads, None);
+        self.actor_adam.step(self.actor.params_mut(), &self.actor_grads);
+
+        // 7. Target step.
+        self.updates += 1;
+        if self.updates % self.config.target_update_interval == 0 {
+            let tau = self.config.tau as f32;
+            polyak_update(self.q1_target.params_mut(), self.q1.params(), tau);
+            polyak_update(self.q2_target.params_mut(), self.q2.params(), tau);
+        }
+        UpdateStats { loss: critic_loss, actor_loss, mean_q, grad_norm: grad_norm.sqrt() }
+    }
+
+    fn policy(&self) -> Box<dyn Policy> {
+        Box::new(SacPolicy::new(self.actor.clone(), &self.low, &self.high))
+    }
+
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let to_io = |e: crate::nn::NnError| std::io::Error::other(e.to_string());
+        let mut w = w;
+        save_to(&mut w, &self.actor, Some(&self.actor_adam)).map_err(to_io)?;
+        save_to(&mut w, &self.q1, Some(&self.q1_adam)).map_err(to_io)?;
+        save_to(&mut w, &self.q2, Some(&self.q2_adam)).map_err(to_io)?;
+        save_to(&mut w, &self.q1_target, None).map_err(to_io)?;
+        save_to(&mut w, &self.q2_target, None).map_err(to_io)?;
+        let extra = SacExtra {
+            log_alpha_bits: self.log_alpha[0].to_bits(),
+            alpha_adam_step: self.alpha_adam.step_count(),
+            alpha_adam_m_bits: self.alpha_adam.first_moment()[0].to_bits(),
+            alpha_adam_v_bits: self.alpha_adam.second_moment()[0].to_bits(),
+            updates: self.updates,
+            rng: self.rng.clone(),
+        };
+        write_json(w, &extra)
+    }
+
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        let mut r = r;
+        let mut nets = Vec::with_capacity(5);
+        for what in ["actor", "critic 1", "critic 2", "target critic 1", "target critic 2"] {
+            nets.push(load_from(&mut r).map_err(|e| format!("{what}: {e}"))?);
+        }
+        let specs_ok = nets[0].0.spec() == self.actor.spec()
+            && nets[1..].iter().all(|(n, _)| n.spec() == self.q1.spec());
+        if !specs_ok {
+            return Err(format!(
+                "the saved networks are {:?} (actor) and {:?} (critic), but the config builds {:?} and {:?}; load it with the run's own config",
+                nets[0].0.spec(),
+                nets[1].0.spec(),
+                self.actor.spec(),
+                self.q1.spec()
+            ));
+        }
+        let extra: SacExtra = read_json(r)?;
+        let mut nets = nets.into_iter();
+        let mut next = || nets.next().expect("five networks were read");
+        let (actor, actor_adam) = next();
+        let (q1, q1_adam) = next();
+        let (q2, q2_adam) = next();
+        let (q1_target, _) = next();
+        let (q2_target, _) = next();
+        let missing = || "the checkpoint has no optimizer state".to_string();
+        self.actor_adam = actor_adam.ok_or_else(missing)?;
+        self.q1_adam = q1_adam.ok_or_else(missing)?;
+        self.q2_adam = q2_adam.ok_or_else(missing)?;
+        self.actor = actor;
+        self.q1 = q1;
+        self.q2 = q2;
+        self.q1_target = q1_target;
+        self.q2_target = q2_target;
+        self.log_alpha = [f32::from_bits(extra.log_alpha_bits)];
+        self.alpha_adam = Adam::from_state(
+            *self.alpha_adam.config(),
+            extra.alpha_adam_step,
+            vec![f32::from_bits(extra.alpha_adam_m_bits)],
+            vec![f32::from_bits(extra.alpha_adam_v_bits)],
+        );
+        self.updates = extra.updates;
+        self.rng = extra.rng;
+        Ok(())
+    }
+}
+
+/// What a SAC checkpoint holds besides the networks (f32 values as their bits, so that the
+/// JSON round trip is exact).
+#[derive(Serialize, Deserialize)]
+struct SacExtra {
+    log_alpha_bits: u32,
+    alpha_adam_step: u64,
+    alpha_adam_m_bits: u32,
+    alpha_adam_v_bits: u32,
+    updates: u64,
+    rng: Pcg64Mcg,
+}
+
+/// Writes `value` as length-prefixed JSON.
+pub(crate) fn write_json<T: Serialize>(w: &mut dyn Write, value: &T) -> std::io::Result<()> {
+    let bytes = serde_json::to_vec(value).map_err(std::io::Error::other)?;
+    w.write_all(&(bytes.len() as u64).to_le_bytes())?;
+    w.write_all(&bytes)
+}
+
+/// Reads what [`write_json`] wrote.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(r: &mut dyn Read) -> Result<T, String> {
+    let mut len = [0u8; 8];
+    r.read_exact(&mut len).map_err(|e| format!("agent state: {e}"))?;
+    let len = u64::from_le_bytes(len);
+    if len > 1 << 30 {
+        return Err(format!("agent state: a section of {len} bytes is not plausible (corrupt file?)"));
+    }
+    let mut bytes = vec![0u8; len as usize];
+    r.read_exact(&mut bytes).map_err(|e| format!("agent state: {e}"))?;
+    serde_json::from_slice(&bytes).map_err(|e| format!("agent state: {e}"))
+}
+
+/// The deterministic SAC policy: `tanh(μ(o))` mapped onto the action box.
+#[derive(Clone)]
+pub struct SacPolicy {
+    actor: Mlp,
+    low: Vec<f32>,
+    high: Vec<f32>,
+    obs: Vec<f32>,
+    raw: Vec<f32>,
+    action: Vec<f32>,
+}
+
+impl SacPolicy {
+    /// The deterministic policy of `actor` for the action box `[low, high]`.
+    pub fn new(actor: Mlp, low: &[f32], high: &[f32]) -> Self {
+        let d = low.len();
+        Self {
+            obs: vec![0.0; actor.spec().input],
+            raw: vec![0.0; 2 * d],
+            action: vec![0.0; d],
+            low: low.to_vec(),
+            high: high.to_vec(),
+            actor,
+        }
+    }
+}
+
+impl Policy for SacPolicy {
+    fn name(&self) -> String {
+        "SAC".into()
+    }
+    fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
+        if obs.len() != self.obs.len() {
+            return Err(EnvError::InvalidAction(format!(
+                "the policy takes {} observation values, the env gives {}",
+                self.obs.len(),
+                obs.len()
+            )));
+        }
+        for (d, s) in self.obs.iter_mut().zip(obs) {
+            *d = *s as f32;
+        }
+        self.actor.predict(&self.obs, 1, &mut self.raw);
+        TanhGaussian::mean_action(&self.raw, 1, self.low.len(), &mut self.action);
+        for (i, out) in action.iter_mut().enumerate() {
+            *out = unscale(self.action[i], self.low[i], self.high[i]);
+        }
+        Ok(())
+    }
+}

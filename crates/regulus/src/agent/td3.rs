@@ -1,0 +1,633 @@
+//! Twin Delayed Deep Deterministic policy gradient (thesis §2.7.2, pseudocode 2.5; Fujimoto,
+//! van Hoof & Meger 2018). Hyperparameters and their defaults follow Stable-Baselines3's
+//! `TD3` (one exception: the exploration noise, which SB3 leaves off by default, is the
+//! paper's N(0, 0.1²)).
+//!
+//! This file is also DDPG (thesis pseudocode 2.4; [`super::ddpg`]): DDPG is TD3 with one
+//! critic, an actor update after every critic update and no target smoothing, which is how
+//! Stable-Baselines3 builds it too. The three switches are `n_critics`, `policy_delay` and
+//! `target_policy_noise`.
+//!
+//! Acting (pseudocode 2.5, lines 12–13): a = clip(μ(s) + ε, −1, 1), ε from
+//! [`ActionNoise`], then scaled to the env's action box (see [`super::actor_critic`]).
+//!
+//! One update (lines 17–33), called by the training loop after every env step:
+//! 1. sample a minibatch (s, a, r, s′, d) from the replay buffer (line 17); the stored
+//!    actions are mapped to [−1, 1];
+//! 2. target policy smoothing: ã = clip(μ′(s′) + clip(ε′, −c, c), −1, 1), ε′ ~ N(0, σ′²)
+//!    (line 19; σ′ = 0 turns it off, as in DDPG);
+//! 3. clipped double-Q target: y = r + γ (1 − d) min_j Q′_j(s′, ã) (line 23; with one
+//!    critic, DDPG's y = r + γ(1 − d) Q′(s′, μ′(s′)));
+//! 4. every critic j takes one Adam step on L_j = (1/N) Σ w_i (Q_j(s_i, a_i) − y_i)² (lines
+//!    25–26; w are prioritized replay's importance weights, all 1 for uniform replay), and
+//!    |Q_1 − y| goes back to the buffer as new priorities;
+//! 5. delayed policy update, every `policy_delay`-th critic update (line 28): the actor
+//!    takes one Adam step on −(1/N) Σ Q_1(s_i, μ(s_i)), whose gradient ∇_a Q_1 · ∇_θ μ flows
+//!    from the critic's input into the actor (line 30);
+//! 6. with it, soft target updates θ′ ← τθ + (1 − τ)θ′ of the actor and every critic (lines
+//!    32–33).
+//!
+//! [`Agent::save`] writes, in the network file format of [`crate::nn`], the actor with its
+//! Adam state, the target actor, then per critic the critic with its Adam state and its
+//! target; then a length-prefixed JSON object with the agent's generator, the update count,
+//! the last actor loss and the Ornstein-Uhlenbeck state (floats as bit patterns).
+//!
+//! Every buffer is allocated in [`Td3::new`]; an update allocates nothing. Layer
+//! normalization (an option of some DDPG implementations) is not offered: the network engine
+//! in [`crate::nn`] has no normalization layers.
+
+use super::actor_critic::{ActionBox, ActionNoise, DeterministicPolicy};
+use super::{Agent, Policy, UpdateStats};
+use crate::nn::{
+    clip_grad_norm, load_from, mse, polyak_update, save_to, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
+};
+use crate::replay::{Batch, ReplayBuffer};
+use rand::{Rng, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+
+/// TD3 hyperparameters; defaults are Stable-Baselines3's `TD3` (except `action_noise`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Td3Config {
+    /// Hidden layer widths of the actor and of every critic, ReLU between them (default
+    /// [400, 300], SB3's `net_arch` for TD3/DDPG).
+    pub hidden: Vec<usize>,
+    /// Adam learning rate of actor and critics (default 1e-3).
+    pub learning_rate: f64,
+    /// Minibatch size N (default 256).
+    pub batch_size: usize,
+    /// Discount γ (default 0.99).
+    pub gamma: f64,
+    /// Polyak coefficient τ of the soft target updates (default 0.005).
+    pub tau: f64,
+    /// Critic updates per actor and target update, d (default 2; 1 for DDPG).
+    pub policy_delay: u64,
+    /// σ′ of the target policy smoothing noise, in [−1, 1] action units (default 0.2; 0
+    /// turns smoothing off).
+    pub target_policy_noise: f64,
+    /// c, the clip of the smoothing noise (default 0.5).
+    pub target_noise_clip: f64,
+    /// Number of critics whose minimum forms the target (default 2; 1 for DDPG).
+    pub n_critics: usize,
+    /// Exploration noise (default Gaussian σ = 0.1; SB3's default is none).
+    pub action_noise: ActionNoise,
+    /// Clip the gradient norm of the critics (jointly) and of the actor to this (default:
+    /// no clipping, as SB3).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_grad_norm: Option<f64>,
+}
+
+impl Default for Td3Config {
+    fn default() -> Self {
+        Self {
+            hidden: vec![400, 300],
+            learning_rate: 1e-3,
+            batch_size: 256,
+            gamma: 0.99,
+            tau: 0.005,
+            policy_delay: 2,
+            target_policy_noise: 0.2,
+            target_noise_clip: 0.5,
+            n_critics: 2,
+            action_noise: ActionNoise::default(),
+            max_grad_norm: None,
+        }
+    }
+}
+
+impl Td3Config {
+    /// Checks the hyperparameters.
+    pub fn validate(&self) -> Result<(), String> {
+        self.validate_in("td3")
+    }
+
+    /// [`Td3Config::validate`] naming the config section `section` in messages.
+    pub(crate) fn validate_in(&self, section: &str) -> Result<(), String> {
+        if self.hidden.contains(&0) {
+            return Err(format!("{section}.hidden: every layer needs at least one unit"));
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!("{section}.learning_rate = {} must be > 0", self.learning_rate));
+        }
+        if self.batch_size == 0 {
+            return Err(format!("{section}.batch_size must be at least 1"));
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(format!("{section}.gamma = {} must lie in [0, 1]", self.gamma));
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return Err(format!("{section}.tau = {} must lie in (0, 1]", self.tau));
+        }
+        if self.policy_delay == 0 {
+            return Err(format!(
+                "{section}.policy_delay must be at least 1 (1 updates the actor every step)"
+            ));
+        }
+        if !(self.target_policy_noise.is_finite() && self.target_policy_noise >= 0.0) {
+            return Err(format!(
+                "{section}.target_policy_noise = {} must be a finite number ≥ 0 (0 turns smoothing off)",
+                self.target_policy_noise
+            ));
+        }
+        if !(self.target_noise_clip.is_finite() && self.target_noise_clip >= 0.0) {
+            return Err(format!(
+                "{section}.target_noise_clip = {} must be a finite number ≥ 0",
+                self.target_noise_clip
+            ));
+        }
+        if self.n_critics == 0 {
+            return Err(format!("{section}.n_critics must be at least 1 (TD3 uses 2)"));
+        }
+        if self.max_grad_norm.is_some_and(|m| m.is_nan() || m <= 0.0) {
+            return Err(format!("{section}.max_grad_norm must be > 0 (leave it out for no clipping)"));
+        }
+        self.action_noise.validate(section)
+    }
+}
+
+/// One critic Q_j with its target, optimizer and buffers.
+struct Critic {
+    net: Mlp,
+    target: Mlp,
+    adam: Adam,
+    cache: Cache,
+    grads: Vec<f32>,
+    /// Q_j(s, a) of the batch.
+    q: Vec<f32>,
+    /// dL_j/dQ_j.
+    grad_q: Vec<f32>,
+}
+
+/// The small state saved besides networks and optimizers; floats as bits, so that they
+/// survive JSON exactly.
+#[derive(Serialize, Deserialize)]
+struct SavedState {
+    rng: Pcg64Mcg,
+    updates: u64,
+    last_actor_loss_bits: u64,
+    noise_bits: Vec<u64>,
+}
+
+/// A TD3 (or, through [`super::ddpg::Ddpg`], DDPG) agent for `obs_dim` observations and a
+/// continuous action box.
+pub struct Td3 {
+    name: &'static str,
+    config: Td3Config,
+    bounds: ActionBox,
+    obs_dim: usize,
+    actor: Mlp,
+    actor_target: Mlp,
+    actor_adam: Adam,
+    actor_cache: Cache,
+    actor_grads: Vec<f32>,
+    critics: Vec<Critic>,
+    batch: Batch,
+    /// Critic inputs [s | a] (a in [−1, 1]) and [s′ | ã], `batch × (obs_dim + act_dim)`.
+    sa: Vec<f32>,
+    next_sa: Vec<f32>,
+    /// μ′(s′) then ã, `batch × act_dim`.
+    next_act: Vec<f32>,
+    /// min_j Q′_j(s′, ã), and one critic's Q′_j.
+    target_q: Vec<f32>,
+    target_q_j: Vec<f32>,
+    /// TD targets y and |Q_1 − y|.
+    y: Vec<f32>,
+    td: Vec<f32>,
+    /// dJ/d[s | a] through critic 1, and its action columns dJ/dμ.
+    grad_sa: Vec<f32>,
+    grad_actor_out: Vec<f32>,
+    /// Parameter gradients of critic 1 from the actor step, discarded.
+    critic_scratch: Vec<f32>,
+    /// Acting: μ(s) of one observation, the noisy action, the OU state.
+    act_out: Vec<f32>,
+    act_noisy: Vec<f64>,
+    noise_state: Vec<f64>,
+    /// Critic updates so far (the policy delay counts them).
+    updates: u64,
+    last_actor_loss: f64,
+    rng: Pcg64Mcg,
+}
+
+impl Td3 {
+    /// Builds the agent for actions in the box `[action_low, action_high]` (finite bounds,
+    /// the env's `action_space()`). `total_steps` is accepted for a uniform constructor and
+    /// unused: TD3 has no schedules.
+    pub fn new(
+        config: Td3Config,
+        obs_dim: usize,
+        action_low: &[f64],
+        action_high: &[f64],
+        total_steps: u64,
+        seed: u64,
+    ) -> Result<Self, String> {
+        Self::build("td3", "td3", config, obs_dim, action_low, action_high, total_steps, seed)
+    }
+
+    /// [`Td3::new`] with the agent's name and config section (DDPG reuses it).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn build(
+        name: &'static str,
+        section: &str,
+        config: Td3Config,
+        obs_dim: usize,
+        action_low: &[f64],
+        action_high: &[f64],
+        _total_steps: u64,
+        seed: u64,
+    ) -> Result<Self, String> {
+        config.validate_in(section)?;
+        if obs_dim == 0 {
+            return Err("the observation needs at least one value".into());
+        }
+        let bounds = ActionBox::new(action_low, action_high)?;
+        let act_dim = bounds.dim();
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        // Pseudocode 2.5, lines 1–6: actor μ, critics Q_1, Q_2, targets as copies.
+        let actor_spec = MlpSpec {
+            input: obs_dim,
+            hidden: config.hidden.clone(),
+            output: act_dim,
+            activation: Activation::Relu,
+            output_activation: Activation::Tanh,
+        };
+        let critic_spec = MlpSpec {
+            input: obs_dim + act_dim,
+            hidden: config.hidden.clone(),
+            output: 1,
+            activation: Activation::Relu,
+            output_activation: Activation::Identity,
+        };
+        actor_spec.validate().map_err(|e| format!("{section}.hidden: {e}"))?;
+        critic_spec.validate().map_err(|e| format!("{section}.hidden: {e}"))?;
+        let adam = AdamConfig { lr: config.learning_rate as f32, ..AdamConfig::default() };
+        let b = config.batch_size;
+        let actor = Mlp::new(actor_spec.clone(), &mut rng);
+        let critics: Vec<Critic> = (0..config.n_critics)
+            .map(|_| {
+                let net = Mlp::new(critic_spec.clone(), &mut rng);
+                Critic {
+                    target: net.clone(),
+                    adam: Adam::new(net.num_params(), adam),
+                    cache: Cache::new(&critic_spec, b),
+                    grads: vec![0.0; net.num_params()],
+                    q: vec![0.0; b],
+                    grad_q: vec![0.0; b],
+                    net,
+                }
+            })
+            .collect();
+        let sa_dim = obs_dim + act_dim;
+        Ok(Self {
+            name,
+            actor_target: actor.clone(),
+            actor_adam: Adam::new(actor.num_params(), adam),
+            actor_cache: Cache::new(&actor_spec, b),
+            actor_grads: vec![0.0; actor.num_params()],
+            critic_scratch: vec![0.0; critic_spec.num_params()],
+            actor,
+            critics,
+            batch: Batch::new(b, obs_dim, act_dim),
+            sa: vec![0.0; b * sa_dim],
+            next_sa: vec![0.0; b * sa_dim],
+            next_act: vec![0.0; b * act_dim],
+            target_q: vec![0.0; b],
+            target_q_j: vec![0.0; b],
+            y: vec![0.0; b],
+            td: vec![0.0; b],
+            grad_sa: vec![0.0; b * sa_dim],
+            grad_actor_out: vec![0.0; b * act_dim],
+            act_out: vec![0.0; act_dim],
+            act_noisy: vec![0.0; act_dim],
+            noise_state: vec![0.0; act_dim],
+            updates: 0,
+            last_actor_loss: 0.0,
+            rng,
+            obs_dim,
+            bounds,
+            config,
+        })
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &Td3Config {
+        &self.config
+    }
+
+    /// The action box.
+    pub fn bounds(&self) -> &ActionBox {
+        &self.bounds
+    }
+
+    /// The actor μ (outputs in [−1, 1]).
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    /// The target actor μ′.
+    pub fn target_actor(&self) -> &Mlp {
+        &self.actor_target
+    }
+
+    /// The target actor μ′, writable (tests and experiments).
+    pub fn target_actor_mut(&mut self) -> &mut Mlp {
+        &mut self.actor_target
+    }
+
+    /// Critic `j` (input [s | a] with a in [−1, 1]).
+    ///
+    /// # Panics
+    /// If `j >= n_critics`.
+    pub fn critic(&self, j: usize) -> &Mlp {
+        &self.critics[j].net
+    }
+
+    /// Critic `j`, writable (tests and experiments; its optimizer state is kept).
+    pub fn critic_mut(&mut self, j: usize) -> &mut Mlp {
+        &mut self.critics[j].net
+    }
+
+    /// Target critic `j`.
+    pub fn target_critic(&self, j: usize) -> &Mlp {
+        &self.critics[j].target
+    }
+
+    /// Target critic `j`, writable (tests and experiments).
+    pub fn target_critic_mut(&mut self, j: usize) -> &mut Mlp {
+        &mut self.critics[j].target
+    }
+
+    /// Critic updates done so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// The TD targets y (steps 2–3 of an update) of a batch built with
+    /// `Batch::new(batch_size, obs_dim, act_dim)`, actions in env units. Draws the target
+    /// smoothing noise from the agent's generator, as an update does.
+    ///
+    /// # Panics
+    /// If the batch has another shape.
+    pub fn td_targets(&mut self, batch: &Batch) -> &[f32] {
+        assert!(
+            batch.batch_size() == self.config.batch_size
+                && batch.obs.len() == self.batch.obs.len()
+                && batch.actions.len() == self.batch.actions.len(),
+            "Td3::td_targets: build the batch with Batch::new(batch_size, obs_dim, act_dim)"
+        );
+        self.batch.clone_from(batch);
+        self.compute_targets();
+        &self.y
+    }
+
+    /// Steps 2–3: ã from the target actor with clipped noise, y from the smallest target
+    /// critic. Reads `self.batch`, writes `self.y`.
+    fn compute_targets(&mut self) {
+        let (b, o, d) = (self.config.batch_size, self.obs_dim, self.bounds.dim());
+        // 2. Target policy smoothing (pseudocode 2.5, line 19):
+        //    ã = clip(μ′(s′) + clip(ε′, −c, c), −1, 1), ε′ ~ N(0, σ′²).
+        self.actor_target.predict(&self.batch.next_obs, b, &mut self.next_act);
+        let (sigma, c) = (self.config.target_policy_noise as f32, self.config.target_noise_clip as f32);
+        if sigma > 0.0 {
+            for a in self.next_act.iter_mut() {
+                let e: f32 = self.rng.sample(StandardNormal);
+                *a = (*a + (sigma * e).clamp(-c, c)).clamp(-1.0, 1.0);
+            }
+        }
+        for i in 0..b {
+            let row = &mut self.next_sa[i * (o + d)..(i + 1) * (o + d)];
+            row[..o].copy_from_slice(&self.batch.next_obs[i * o..(i + 1) * o]);
+            row[o..].copy_from_slice(&self.next_act[i * d..(i + 1) * d]);
+        }
+        // 3. Clipped double-Q target (line 23): y = r + γ (1 − d) min_j Q′_j(s′, ã).
+        for (j, critic) in self.critics.iter().enumerate() {
+            let out = if j == 0 { &mut self.target_q } else { &mut self.target_q_j };
+            critic.target.predict(&self.next_sa, b, out);
+            if j > 0 {
+                for (m, &q) in self.target_q.iter_mut().zip(&self.target_q_j) {
+                    *m = m.min(q);
+                }
+            }
+        }
+        let gamma = self.config.gamma as f32;
+        for i in 0..b {
+            self.y[i] = self.batch.rewards[i] + gamma * (1.0 - self.batch.terminated[i]) * self.target_q[i];
+        }
+    }
+
+    /// Exploring action of pseudocode 2.5, line 13, in env units.
+    fn explore(&mut self, obs: &[f32], action: &mut [f64]) {
+        self.actor.predict(obs, 1, &mut self.act_out);
+        for (n, &u) in self.act_noisy.iter_mut().zip(&self.act_out) {
+            *n = u as f64;
+        }
+        self.config.action_noise.add(&mut self.rng, &mut self.noise_state, &mut self.act_noisy);
+        for (i, (a, &u)) in action.iter_mut().zip(&self.act_noisy).enumerate() {
+            *a = self.bounds.unscale(i, u.clamp(-1.0, 1.0));
+        }
+    }
+
+    /// One critic update and, every `policy_delay`-th time, one actor and target update.
+    fn learn(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
+        let (b, o, d) = (self.config.batch_size, self.obs_dim, self.bounds.dim());
+        // 1. Sample a minibatch (pseudocode 2.5, line 17); actions to [−1, 1] for the critics.
+        replay.sample(rng, &mut self.batch);
+        for i in 0..b {
+            let row = &mut self.sa[i * (o + d)..(i + 1) * (o + d)];
+            row[..o].copy_from_slice(&self.batch.obs[i * o..(i + 1) * o]);
+            for k in 0..d {
+                row[o + k] = self.bounds.scale(k, self.batch.actions[i * d + k]);
+            }
+        }
+
+        // 2–3. Smoothed target actions and clipped double-Q targets (lines 19–23).
+        self.compute_targets();
+
+        // 4. Critic update (lines 25–26): one Adam step on each
+        //    L_j = (1/N) Σ w_i (Q_j(s_i, a_i) − y_i)².
+        let mut loss = 0.0f64;
+        let weights = Some(&self.batch.weights[..]);
+        for critic in self.critics.iter_mut() {
+            let q = critic.net.forward(&self.sa, b, &mut critic.cache);
+            critic.q.copy_from_slice(q);
+            loss += mse(&critic.q, &self.y, weights, &mut critic.grad_q) as f64;
+            critic.grads.fill(0.0);
+            critic.net.backward(&mut critic.cache, &critic.grad_q, &mut critic.grads, None);
+        }
+        // One gradient norm over all critics (SB3 steps them with one optimizer).
+        let mut norm_sq = 0.0f64;
+        for critic in self.critics.iter_mut() {
+            let n = clip_grad_norm(&mut critic.grads, f32::INFINITY) as f64;
+            norm_sq += n * n;
+        }
+        let grad_norm = norm_sq.sqrt();
+        if let Some(max) = self.config.max_grad_norm {
+            let coef = (max / (grad_norm + 1e-6)) as f32;
+            if coef < 1.0 {
+                for critic in self.critics.iter_mut() {
+                    critic.grads.iter_mut().for_each(|g| *g *= coef);
+                }
+            }
+        }
+        for critic in self.critics.iter_mut() {
+            critic.adam.step(critic.net.params_mut(), &critic.grads);
+        }
+        // New priorities |Q_1(s, a) − y| (Hou et al.'s prioritized DDPG; a no-op for uniform).
+        for i in 0..b {
+            self.td[i] = (self.critics[0].q[i] - self.y[i]).abs();
+        }
+        replay.update_priorities(&self.batch.indices, &self.td);
+        let mean_q = self.critics[0].q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+
+        // 5. Delayed policy update (lines 28–30), SB3's counting: the d-th, 2d-th, … update.
+        self.updates += 1;
+        if self.updates % self.config.policy_delay == 0 {
+            // μ(s) into the action columns of the critic input (the stored actions are no
+            // longer needed), then J = −(1/N) Σ Q_1(s, μ(s)).
+            let mu = self.actor.forward(&self.batch.obs, b, &mut self.actor_cache);
+            for i in 0..b {
+                self.sa[i * (o + d) + o..(i + 1) * (o + d)].copy_from_slice(&mu[i * d..(i + 1) * d]);
+            }
+            let critic = &mut self.critics[0];
+            let q = critic.net.forward(&self.sa, b, &mut critic.cache);
+            self.last_actor_loss = -q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+            critic.grad_q.fill(-1.0 / b as f32);
+            // ∇_a Q_1 through the critic's input; its parameter gradient is discarded.
+            self.critic_scratch.fill(0.0);
+            critic.net.backward(
+                &mut critic.cache,
+                &critic.grad_q,
+                &mut self.critic_scratch,
+                Some(&mut self.grad_sa),
+            );
+            for i in 0..b {
+                self.grad_actor_out[i * d..(i + 1) * d]
+                    .copy_from_slice(&self.grad_sa[i * (o + d) + o..(i + 1) * (o + d)]);
+            }
+            self.actor_grads.fill(0.0);
+            self.actor.backward(&mut self.actor_cache, &self.grad_actor_out, &mut self.actor_grads, None);
+            if let Some(max) = self.config.max_grad_norm {
+                clip_grad_norm(&mut self.actor_grads, max as f32);
+            }
+            self.actor_adam.step(self.actor.params_mut(), &self.actor_grads);
+
+            // 6. Soft target updates (lines 32–33): θ′ ← τθ + (1 − τ)θ′.
+            let tau = self.config.tau as f32;
+            polyak_update(self.actor_target.params_mut(), self.actor.params(), tau);
+            for critic in self.critics.iter_mut() {
+                polyak_update(critic.target.params_mut(), critic.net.params(), tau);
+            }
+        }
+        UpdateStats { loss, actor_loss: self.last_actor_loss, mean_q, grad_norm }
+    }
+
+    fn save_state(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let to_io = |e: crate::nn::NnError| std::io::Error::other(e.to_string());
+        let mut w = w;
+        save_to(&mut w, &self.actor, Some(&self.actor_adam)).map_err(to_io)?;
+        save_to(&mut w, &self.actor_target, None).map_err(to_io)?;
+        for c in &self.critics {
+            save_to(&mut w, &c.net, Some(&c.adam)).map_err(to_io)?;
+            save_to(&mut w, &c.target, None).map_err(to_io)?;
+        }
+        let state = SavedState {
+            rng: self.rng.clone(),
+            updates: self.updates,
+            last_actor_loss_bits: self.last_actor_loss.to_bits(),
+            noise_bits: self.noise_state.iter().map(|v| v.to_bits()).collect(),
+        };
+        let bytes = serde_json::to_vec(&state).map_err(std::io::Error::other)?;
+        w.write_all(&(bytes.len() as u64).to_le_bytes())?;
+        w.write_all(&bytes)
+    }
+
+    fn load_state(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        let mut r = r;
+        let mismatch = |what: &str, found: &MlpSpec, expected: &MlpSpec| {
+            format!(
+                "the saved {what} is {found:?}, but the config builds {expected:?}; load it with the run's own config"
+            )
+        };
+        let mut read_net =
+            |what: &str, expected: &MlpSpec, with_adam: bool| -> Result<(Mlp, Option<Adam>), String> {
+                let (net, adam) = load_from(&mut r).map_err(|e| format!("{what}: {e}"))?;
+                if net.spec() != expected {
+                    return Err(mismatch(what, net.spec(), expected));
+                }
+                if with_adam && adam.is_none() {
+                    return Err(format!("{what}: the checkpoint has no optimizer state"));
+                }
+                Ok((net, adam))
+            };
+        let actor_spec = self.actor.spec().clone();
+        let critic_spec = self.critics[0].net.spec().clone();
+        let (actor, actor_adam) = read_net("actor", &actor_spec, true)?;
+        let (actor_target, _) = read_net("target actor", &actor_spec, false)?;
+        let mut critics = Vec::with_capacity(self.critics.len());
+        for j in 0..self.critics.len() {
+            let (net, adam) = read_net(&format!("critic {}", j + 1), &critic_spec, true)?;
+            let (target, _) = read_net(&format!("target critic {}", j + 1), &critic_spec, false)?;
+            critics.push((net, adam.expect("checked"), target));
+        }
+        let mut len = [0u8; 8];
+        r.read_exact(&mut len).map_err(|e| format!("agent state: {e}"))?;
+        let mut bytes = vec![0u8; u64::from_le_bytes(len) as usize];
+        r.read_exact(&mut bytes).map_err(|e| format!("agent state: {e}"))?;
+        let state: SavedState = serde_json::from_slice(&bytes).map_err(|e| format!("agent state: {e}"))?;
+        if state.noise_bits.len() != self.noise_state.len() {
+            return Err(format!(
+                "agent state: the saved noise has {} coordinates, the action has {}",
+                state.noise_bits.len(),
+                self.noise_state.len()
+            ));
+        }
+        self.actor = actor;
+        self.actor_adam = actor_adam.expect("checked");
+        self.actor_target = actor_target;
+        for (c, (net, adam, target)) in self.critics.iter_mut().zip(critics) {
+            c.net = net;
+            c.adam = adam;
+            c.target = target;
+        }
+        self.rng = state.rng;
+        self.updates = state.updates;
+        self.last_actor_loss = f64::from_bits(state.last_actor_loss_bits);
+        for (x, bits) in self.noise_state.iter_mut().zip(state.noise_bits) {
+            *x = f64::from_bits(bits);
+        }
+        Ok(())
+    }
+
+    /// The deterministic policy μ as a snapshot, named `label` in tables.
+    pub(crate) fn snapshot(&self, label: &str) -> DeterministicPolicy {
+        DeterministicPolicy::new(label, self.actor.clone(), self.bounds.clone())
+    }
+}
+
+impl Agent for Td3 {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+
+    fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
+        self.explore(obs, action);
+    }
+
+    fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
+        self.learn(replay, rng)
+    }
+
+    fn policy(&self) -> Box<dyn Policy> {
+        Box::new(self.snapshot(&self.name.to_uppercase()))
+    }
+
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        self.save_state(w)
+    }
+
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        self.load_state(r)
+    }
+}

@@ -1,0 +1,525 @@
+//! TD3 and DDPG (with uniform and rank-prioritized replay): learning Pendulum-v1 within a CI
+//! budget, TD targets on hand-made batches, action scaling, the direction of the actor step,
+//! bit-exact save/load, allocation-free updates, and refused configs.
+
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use regulus::agent::actor_critic::ActionNoise;
+use regulus::agent::ddpg::{Ddpg, DdpgConfig};
+use regulus::agent::td3::{Td3, Td3Config};
+use regulus::agent::{Agent, UpdateStats};
+use regulus::env::{Env, Space};
+use regulus::nn::Mlp;
+use regulus::replay::{Batch, PrioritizedConfig, ReplayBuffer, ReplayConfig};
+use regulus::train::{evaluate, mean_std, train, LoopConfig, LoopState, Progress};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::ops::ControlFlow;
+
+/// Counts allocations made by the current thread (tests run on several threads at once).
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        System.realloc(ptr, layout, new_size)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+fn action_box(env: &dyn Env) -> (Vec<f64>, Vec<f64>) {
+    match env.action_space() {
+        Space::Box { low, high } => (low.clone(), high.clone()),
+        Space::Discrete { .. } => panic!("continuous env expected"),
+    }
+}
+
+fn quiet(_: &Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+/// The CI-sized Pendulum-v1 setting: [64, 64] networks, batch 100, γ = 0.98 (the zoo's),
+/// 1 000 random steps, then one update per step.
+fn ci_loop(steps: u64) -> LoopConfig {
+    LoopConfig {
+        total_steps: steps,
+        learning_starts: 1_000,
+        train_freq: 1,
+        gradient_steps: 1,
+        buffer_size: 200_000,
+        eval_every: 0,
+        eval_episodes: 10,
+        stop_return: None,
+        checkpoint_every: 0,
+        log_updates_every: 100,
+    }
+}
+
+/// Trains `agent` on Pendulum-v1 and returns the mean return of 10 deterministic episodes.
+fn train_pendulum(agent: &mut dyn Agent, replay: ReplayConfig, steps: u64, seed: u64) -> f64 {
+    let mut env = regulus::env::make("Pendulum-v1").unwrap();
+    let mut eval_env = regulus::env::make("Pendulum-v1").unwrap();
+    let config = ci_loop(steps);
+    let mut replay = replay.build(config.buffer_size, 3, 1).unwrap();
+    let mut state = LoopState::new(seed);
+    let summary =
+        train(&config, env.as_mut(), eval_env.as_mut(), agent, replay.as_mut(), &mut state, None, &mut quiet)
+            .unwrap();
+    assert_eq!(summary.steps, steps);
+    assert_eq!(state.updates, steps - 1_000);
+    let mut policy = agent.policy();
+    let (mean, _) = mean_std(&evaluate(eval_env.as_mut(), policy.as_mut(), 10, 4_242).unwrap());
+    mean
+}
+
+#[test]
+fn td3_learns_pendulum_within_a_ci_budget() {
+    // Measured: −150 ± 2 for seeds 0, 1, 2 after 8 000 steps; a learner that does not learn
+    // scores −1 200 to −1 500.
+    let env = regulus::env::make("Pendulum-v1").unwrap();
+    let (low, high) = action_box(env.as_ref());
+    let config = Td3Config { hidden: vec![64, 64], batch_size: 100, gamma: 0.98, ..Td3Config::default() };
+    let mut agent = Td3::new(config, 3, &low, &high, 8_000, 0).unwrap();
+    let mean = train_pendulum(&mut agent, ReplayConfig::Uniform, 8_000, 0);
+    assert!(mean >= -400.0, "TD3 scored {mean:.1} on Pendulum-v1 after 8 000 steps");
+}
+
+#[test]
+fn ddpg_with_rank_prioritized_replay_learns_pendulum_within_a_ci_budget() {
+    // Measured: −135 (seed 0), −133 (seed 1) after 8 000 steps; uniform DDPG −142, −142.
+    let env = regulus::env::make("Pendulum-v1").unwrap();
+    let (low, high) = action_box(env.as_ref());
+    let config = DdpgConfig { hidden: vec![64, 64], batch_size: 100, gamma: 0.98, ..DdpgConfig::default() };
+    let mut agent = Ddpg::new(config, 3, &low, &high, 8_000, 0).unwrap();
+    let per = PrioritizedConfig { alpha: 0.7, beta_steps: 7_000, ..PrioritizedConfig::default() };
+    let mean = train_pendulum(&mut agent, ReplayConfig::Rank(per), 8_000, 0);
+    assert!(mean >= -400.0, "DDPG with rank-based replay scored {mean:.1} on Pendulum-v1 after 8 000 steps");
+}
+
+/// A batch of `n` rows for 3 observation values and 1 action, with varied contents.
+fn hand_batch(n: usize) -> Batch {
+    let mut b = Batch::new(n, 3, 1);
+    for i in 0..n {
+        let x = i as f32;
+        b.obs[i * 3..(i + 1) * 3].copy_from_slice(&[0.1 * x, -0.2, 0.3]);
+        b.next_obs[i * 3..(i + 1) * 3].copy_from_slice(&[0.5, 0.05 * x, -1.0]);
+        b.actions[i] = 1.5 - 0.5 * (i % 7) as f32;
+        b.rewards[i] = -3.0 + 0.25 * x;
+        b.terminated[i] = if i % 3 == 1 { 1.0 } else { 0.0 };
+    }
+    b
+}
+
+/// Sets every parameter of `net` to zero and its output bias to `c`: Q ≡ c.
+fn make_constant(net: &mut Mlp, c: f32) {
+    let last = *net.layers().last().unwrap();
+    net.params_mut().fill(0.0);
+    net.params_mut()[last.bias_offset] = c;
+}
+
+/// A ReLU critic with one hidden layer of width 1 whose output is its action input (a ∈
+/// [−1, 1]): h = relu(a + 1), Q = h − 1.
+fn make_action_critic(net: &mut Mlp, obs_dim: usize) {
+    assert_eq!(net.spec().hidden, vec![1]);
+    let [l0, l1] = [net.layers()[0], net.layers()[1]];
+    let p = net.params_mut();
+    p.fill(0.0);
+    p[l0.weight_offset + obs_dim] = 1.0;
+    p[l0.bias_offset] = 1.0;
+    p[l1.weight_offset] = 1.0;
+    p[l1.bias_offset] = -1.0;
+}
+
+#[test]
+fn td_target_is_reward_plus_discounted_min_of_the_target_critics() {
+    let config = Td3Config { hidden: vec![8], batch_size: 12, gamma: 0.9, ..Td3Config::default() };
+    let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 7).unwrap();
+    make_constant(agent.target_critic_mut(0), 1.5);
+    make_constant(agent.target_critic_mut(1), -0.5);
+    let batch = hand_batch(12);
+    let y = agent.td_targets(&batch).to_vec();
+    for (i, &yi) in y.iter().enumerate() {
+        let expected = batch.rewards[i] + 0.9f32 * (1.0 - batch.terminated[i]) * -0.5;
+        assert_eq!(yi, expected, "row {i}");
+    }
+    // The other order of the twins gives the same minimum.
+    make_constant(agent.target_critic_mut(0), -0.5);
+    make_constant(agent.target_critic_mut(1), 1.5);
+    assert_eq!(agent.td_targets(&batch), &y[..]);
+
+    // DDPG: one target critic, y = r + γ (1 − d) Q′.
+    let config = DdpgConfig { hidden: vec![8], batch_size: 12, gamma: 0.9, ..DdpgConfig::default() };
+    let mut ddpg = Ddpg::new(config, 3, &[-2.0], &[2.0], 0, 7).unwrap();
+    make_constant(ddpg.inner_mut().target_critic_mut(0), 2.0);
+    let y = ddpg.inner_mut().td_targets(&batch);
+    for (i, &yi) in y.iter().enumerate() {
+        assert_eq!(yi, batch.rewards[i] + 0.9f32 * (1.0 - batch.terminated[i]) * 2.0, "row {i}");
+    }
+}
+
+#[test]
+fn target_policy_smoothing_clips_the_noise_and_the_action() {
+    let (n, gamma) = (256, 0.5f32);
+    let base = Td3Config {
+        hidden: vec![1],
+        batch_size: n,
+        gamma: gamma as f64,
+        n_critics: 1,
+        target_policy_noise: 10.0,
+        target_noise_clip: 0.5,
+        ..Td3Config::default()
+    };
+    let mut batch = hand_batch(n);
+    batch.terminated.fill(0.0);
+    batch.rewards.fill(0.0);
+    // μ′ ≡ 0 and Q′(s′, ã) = ã, so y − r = γ ã with ã = clip(ε′, −c, c).
+    let mut agent = Td3::new(base.clone(), 3, &[-2.0], &[2.0], 0, 1).unwrap();
+    agent.target_actor_mut().params_mut().fill(0.0);
+    make_action_critic(agent.target_critic_mut(0), 3);
+    let a: Vec<f32> =
+        agent.td_targets(&batch).iter().zip(&batch.rewards).map(|(y, r)| (y - r) / gamma).collect();
+    assert!(a.iter().all(|v| v.abs() <= 0.5 + 1e-6), "{a:?}");
+    // σ′ = 10 ≫ c: nearly every draw is clipped, to both sides.
+    assert!(a.iter().filter(|v| (**v - 0.5).abs() < 1e-6).count() > n / 3);
+    assert!(a.iter().filter(|v| (**v + 0.5).abs() < 1e-6).count() > n / 3);
+    // μ′ ≡ tanh(large) = 1: ã = clip(1 + clip(ε′, −c, c), −1, 1) ∈ [0.5, 1].
+    let last = *agent.target_actor().layers().last().unwrap();
+    agent.target_actor_mut().params_mut()[last.bias_offset] = 20.0;
+    let a: Vec<f32> =
+        agent.td_targets(&batch).iter().zip(&batch.rewards).map(|(y, r)| (y - r) / gamma).collect();
+    assert!(a.iter().all(|v| (0.5 - 1e-6..=1.0 + 1e-6).contains(v)), "{a:?}");
+    assert!(a.iter().filter(|v| (**v - 1.0).abs() < 1e-6).count() > n / 3);
+    // Without smoothing ã = μ′(s′) exactly.
+    let mut plain =
+        Td3::new(Td3Config { target_policy_noise: 0.0, ..base }, 3, &[-2.0], &[2.0], 0, 1).unwrap();
+    plain.target_actor_mut().params_mut().fill(0.0);
+    make_action_critic(plain.target_critic_mut(0), 3);
+    assert_eq!(plain.td_targets(&batch), &batch.rewards[..]);
+}
+
+/// Pendulum-v1 transitions from uniformly random actions.
+fn random_replay(kind: &ReplayConfig, n: usize, seed: u64) -> Box<dyn ReplayBuffer> {
+    let mut env = regulus::env::make("Pendulum-v1").unwrap();
+    let mut replay = kind.build(10_000, 3, 1).unwrap();
+    let mut rng = Pcg64Mcg::seed_from_u64(seed);
+    let (obs, _) = env.reset(Some(seed), &Default::default()).unwrap();
+    let mut obs: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
+    for _ in 0..n {
+        let a = rng.random_range(-2.0..2.0);
+        let step = env.step(regulus::env::Action::Continuous(&[a])).unwrap();
+        let next: Vec<f32> = step.obs.iter().map(|&v| v as f32).collect();
+        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+        replay.push(&obs, &[a as f32], reward as f32, &next, terminated);
+        obs = if truncated || terminated {
+            env.reset(Some(rng.random()), &Default::default()).unwrap().0.iter().map(|&v| v as f32).collect()
+        } else {
+            next
+        };
+    }
+    replay
+}
+
+#[test]
+fn critics_see_actions_scaled_to_the_unit_box_and_exploration_stays_in_the_env_box() {
+    // Every stored action is 1.5 N·m in the box [−2, 2]: the critic sees 0.75.
+    let config = Td3Config { hidden: vec![1], batch_size: 16, n_critics: 1, ..Td3Config::default() };
+    let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 3).unwrap();
+    make_action_critic(agent.critic_mut(0), 3);
+    let mut replay = ReplayConfig::Uniform.build(100, 3, 1).unwrap();
+    for i in 0..20 {
+        replay.push(&[i as f32, 0.0, 1.0], &[1.5], -1.0, &[0.0, 1.0, 0.0], false);
+    }
+    let stats = agent.update(replay.as_mut(), &mut Pcg64Mcg::seed_from_u64(0));
+    assert!((stats.mean_q - 0.75).abs() < 1e-6, "{stats:?}");
+
+    // An asymmetric box: exploring actions stay inside; without noise they are the policy's.
+    let (low, high) = ([-1.0, 0.0], [3.0, 10.0]);
+    let quiet = Td3Config {
+        hidden: vec![16],
+        action_noise: ActionNoise::None,
+        batch_size: 8,
+        ..Td3Config::default()
+    };
+    let mut agent = Td3::new(quiet, 3, &low, &high, 0, 4).unwrap();
+    let mut policy = agent.policy();
+    let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+    let obs = [0.3f32, -0.7, 2.0];
+    agent.act_explore(&obs, 0, &mut a);
+    policy.act(&obs.map(|v| v as f64), &[], &mut b).unwrap();
+    assert_eq!(a, b);
+    let loud = Td3Config {
+        hidden: vec![16],
+        action_noise: ActionNoise::Gaussian { sigma: 10.0 },
+        batch_size: 8,
+        ..Td3Config::default()
+    };
+    let mut agent = Td3::new(loud, 3, &low, &high, 0, 4).unwrap();
+    let mut at_bounds = 0;
+    for _ in 0..200 {
+        agent.act_explore(&obs, 0, &mut a);
+        for k in 0..2 {
+            assert!((low[k]..=high[k]).contains(&a[k]), "{a:?}");
+            at_bounds += (a[k] == low[k] || a[k] == high[k]) as usize;
+        }
+    }
+    assert!(at_bounds > 300, "σ = 10 should saturate most coordinates, got {at_bounds} of 400");
+}
+
+/// J(μ) = mean over the stored observations of Q(s, μ(s)), with `critic`.
+fn actor_objective(actor: &Mlp, critic: &Mlp, obs: &[f32]) -> f64 {
+    let n = obs.len() / 3;
+    let mut mu = vec![0.0; n];
+    actor.predict(obs, n, &mut mu);
+    let sa: Vec<f32> = (0..n).flat_map(|i| [obs[3 * i], obs[3 * i + 1], obs[3 * i + 2], mu[i]]).collect();
+    let mut q = vec![0.0; n];
+    critic.predict(&sa, n, &mut q);
+    q.iter().map(|&v| v as f64).sum::<f64>() / n as f64
+}
+
+#[test]
+fn the_actor_step_ascends_the_critic() {
+    // A small learning rate keeps the step first-order: with the right gradient direction
+    // Adam's first step changes J by about +lr·Σ|∂J/∂θ|.
+    let replay_kind = ReplayConfig::Uniform;
+    let mut replay = random_replay(&replay_kind, 64, 9);
+    let mut probe = Batch::new(64, 3, 1);
+    replay.sample(&mut Pcg64Mcg::seed_from_u64(1), &mut probe);
+    for seed in 0..3 {
+        let config = Td3Config {
+            hidden: vec![32, 32],
+            batch_size: 256,
+            learning_rate: 1e-5,
+            policy_delay: 1,
+            ..Td3Config::default()
+        };
+        let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, seed).unwrap();
+        let before = agent.actor().clone();
+        agent.update(replay.as_mut(), &mut Pcg64Mcg::seed_from_u64(seed));
+        let critic = agent.critic(0);
+        let (j0, j1) = (
+            actor_objective(&before, critic, &probe.obs),
+            actor_objective(agent.actor(), critic, &probe.obs),
+        );
+        assert!(j1 > j0, "seed {seed}: J went from {j0} to {j1}");
+    }
+}
+
+/// Builds an agent from a seed.
+type MakeAgent = Box<dyn Fn(u64) -> Box<dyn Agent>>;
+
+fn saved(agent: &dyn Agent) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    agent.save(&mut bytes).unwrap();
+    bytes
+}
+
+fn saved_replay(replay: &dyn ReplayBuffer) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    replay.save(&mut bytes).unwrap();
+    bytes
+}
+
+/// Runs `k` rounds of (explore, update) and returns everything observable.
+fn rounds(
+    agent: &mut dyn Agent,
+    replay: &mut dyn ReplayBuffer,
+    rng: &mut Pcg64Mcg,
+    k: usize,
+) -> Vec<(UpdateStats, f64)> {
+    let mut out = Vec::new();
+    let mut a = [0.0];
+    for i in 0..k {
+        agent.act_explore(&[0.2, -0.4, i as f32 * 0.1], i as u64, &mut a);
+        out.push((agent.update(replay, rng), a[0]));
+    }
+    out
+}
+
+#[test]
+fn save_then_load_continues_bit_exactly() {
+    let td3 = Td3Config {
+        hidden: vec![32, 32],
+        batch_size: 32,
+        action_noise: ActionNoise::OrnsteinUhlenbeck { sigma: 0.3, theta: 0.15, dt: 0.01 },
+        ..Td3Config::default()
+    };
+    let ddpg = DdpgConfig { hidden: vec![32, 32], batch_size: 32, ..DdpgConfig::default() };
+    let rank = ReplayConfig::Rank(PrioritizedConfig::default());
+    let cases: Vec<(MakeAgent, ReplayConfig)> = vec![
+        (
+            Box::new(move |s| -> Box<dyn Agent> {
+                Box::new(Td3::new(td3.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
+            }),
+            ReplayConfig::Uniform,
+        ),
+        (
+            Box::new(move |s| -> Box<dyn Agent> {
+                Box::new(Ddpg::new(ddpg.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
+            }),
+            rank,
+        ),
+    ];
+    for (make, kind) in cases {
+        let mut agent = make(5);
+        let mut replay = random_replay(&kind, 600, 2);
+        let mut rng = Pcg64Mcg::seed_from_u64(11);
+        rounds(agent.as_mut(), replay.as_mut(), &mut rng, 7);
+        let (bytes, replay_bytes, rng_at_save) =
+            (saved(agent.as_ref()), saved_replay(replay.as_ref()), rng.clone());
+        let straight = rounds(agent.as_mut(), replay.as_mut(), &mut rng, 9);
+
+        let mut restored = make(99); // another seed: everything must come from the file
+        restored.load(&mut &bytes[..]).unwrap();
+        assert_eq!(saved(restored.as_ref()), bytes, "{}: load then save changes the bytes", agent.name());
+        let mut replay2 = regulus::replay::load_replay(&mut &replay_bytes[..]).unwrap();
+        let mut rng2 = rng_at_save;
+        let resumed = rounds(restored.as_mut(), replay2.as_mut(), &mut rng2, 9);
+        assert_eq!(straight, resumed, "{}", agent.name());
+        assert_eq!(saved(agent.as_ref()), saved(restored.as_ref()), "{}", agent.name());
+    }
+    // A checkpoint of another shape is refused with a hint.
+    let small =
+        Td3::new(Td3Config { hidden: vec![8], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0).unwrap();
+    let mut big =
+        Td3::new(Td3Config { hidden: vec![16], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0).unwrap();
+    let err = big.load(&mut &saved(&small)[..]).unwrap_err();
+    assert!(err.contains("own config"), "{err}");
+    let bytes = saved(&small);
+    let err = Td3::new(Td3Config { hidden: vec![8], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0)
+        .unwrap()
+        .load(&mut &bytes[..bytes.len() - 3])
+        .unwrap_err();
+    assert!(err.contains("agent state"), "{err}");
+}
+
+#[test]
+fn updates_and_exploring_actions_allocate_nothing() {
+    // Batch 4 keeps the engine on its own loops: from batch 8 up, `matrixmultiply` allocates
+    // its packing buffers inside every sgemm call, which is the engine's business, not the
+    // agent's. Everything the agent itself needs is allocated in `new`.
+    for n_critics in [1, 2] {
+        let config = Td3Config { hidden: vec![64, 64], batch_size: 4, n_critics, ..Td3Config::default() };
+        let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 0).unwrap();
+        let mut replay = random_replay(&ReplayConfig::Uniform, 500, 3);
+        let mut rng = Pcg64Mcg::seed_from_u64(0);
+        let obs = [0.1f32, 0.2, 0.3];
+        let mut a = [0.0];
+        // Warm-up: the first predict sizes the engine's per-thread scratch.
+        for _ in 0..3 {
+            agent.update(replay.as_mut(), &mut rng);
+            agent.act_explore(&obs, 0, &mut a);
+        }
+        let before = allocations();
+        for _ in 0..20 {
+            agent.update(replay.as_mut(), &mut rng);
+            agent.act_explore(&obs, 0, &mut a);
+        }
+        assert_eq!(allocations() - before, 0, "TD3 ({n_critics} critics) allocated while learning or acting");
+    }
+}
+
+#[test]
+fn bad_configs_are_refused_with_the_offending_setting() {
+    let new = |c: Td3Config| Td3::new(c, 3, &[-2.0], &[2.0], 0, 0).err().unwrap();
+    let d = Td3Config::default;
+    for (config, needle) in [
+        (Td3Config { policy_delay: 0, ..d() }, "policy_delay"),
+        (Td3Config { tau: 0.0, ..d() }, "tau"),
+        (Td3Config { gamma: 1.5, ..d() }, "gamma"),
+        (Td3Config { n_critics: 0, ..d() }, "n_critics"),
+        (Td3Config { batch_size: 0, ..d() }, "batch_size"),
+        (Td3Config { learning_rate: -1.0, ..d() }, "learning_rate"),
+        (Td3Config { hidden: vec![64, 0], ..d() }, "hidden"),
+        (Td3Config { target_policy_noise: -0.1, ..d() }, "target_policy_noise"),
+        (Td3Config { target_noise_clip: f64::NAN, ..d() }, "target_noise_clip"),
+        (Td3Config { max_grad_norm: Some(0.0), ..d() }, "max_grad_norm"),
+        (Td3Config { action_noise: ActionNoise::Gaussian { sigma: -1.0 }, ..d() }, "sigma"),
+        (
+            Td3Config {
+                action_noise: ActionNoise::OrnsteinUhlenbeck { sigma: 0.2, theta: 0.0, dt: 0.01 },
+                ..d()
+            },
+            "theta",
+        ),
+    ] {
+        let err = new(config);
+        assert!(err.contains(needle) && err.starts_with("td3."), "{needle}: {err}");
+    }
+    let err =
+        Ddpg::new(DdpgConfig { tau: 2.0, ..DdpgConfig::default() }, 3, &[-2.0], &[2.0], 0, 0).err().unwrap();
+    assert!(err.starts_with("ddpg.tau"), "{err}");
+    // Action boxes.
+    for (low, high, needle) in [
+        (&[-1.0][..], &[1.0, 1.0][..], "as many"),
+        (&[][..], &[][..], "at least one"),
+        (&[1.0][..], &[1.0][..], "low < high"),
+        (&[f64::NEG_INFINITY][..], &[1.0][..], "finite"),
+    ] {
+        let err = Td3::new(d(), 3, low, high, 0, 0).err().unwrap();
+        assert!(err.contains(needle), "{needle}: {err}");
+    }
+    // TOML: a typo and an unknown noise kind are named.
+    let err = toml::from_str::<Td3Config>("policy_dely = 2").unwrap_err().to_string();
+    assert!(err.contains("policy_dely"), "{err}");
+    let err = toml::from_str::<Td3Config>("action_noise = { kind = \"pink\" }").unwrap_err().to_string();
+    assert!(err.contains("pink"), "{err}");
+    let ok: Td3Config =
+        toml::from_str("action_noise = { kind = \"ornstein_uhlenbeck\", sigma = 0.2 }\nmax_grad_norm = 10.0")
+            .unwrap();
+    assert_eq!(ok.action_noise, ActionNoise::OrnsteinUhlenbeck { sigma: 0.2, theta: 0.15, dt: 0.01 });
+    assert_eq!(ok.max_grad_norm, Some(10.0));
+    // Defaults round-trip through TOML.
+    let text = toml::to_string(&Td3Config::default()).unwrap();
+    assert_eq!(toml::from_str::<Td3Config>(&text).unwrap(), Td3Config::default());
+}
+
+#[test]
+fn presets_parse_and_validate() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+    let names = [
+        "Pendulum-v1.td3.toml",
+        "Pendulum-v1.ddpg.toml",
+        "Pendulum-v1.ddpg-per.toml",
+        "pendulum-balance.td3.toml",
+        "cartpole-balance.td3.toml",
+        "furuta-balance.td3.toml",
+        "pendulum-swingup.td3.toml",
+        "cartpole-swingup.td3.toml",
+    ];
+    for name in names {
+        let text = std::fs::read_to_string(format!("{dir}/{name}")).unwrap();
+        let mut table: toml::Table = toml::from_str(&text).unwrap();
+        let agent = table["agent"].as_str().unwrap().to_string();
+        let env = regulus::env::make(table["env"].as_str().unwrap()).unwrap();
+        let (low, high) = action_box(env.as_ref());
+        let obs_dim = env.observation_space().dim();
+        let section = table.remove(&agent).unwrap_or_else(|| panic!("{name}: no [{agent}] section"));
+        let agent_box: Box<dyn Agent> = match agent.as_str() {
+            "td3" => Box::new(Td3::new(section.try_into().unwrap(), obs_dim, &low, &high, 0, 0).unwrap()),
+            "ddpg" => Box::new(Ddpg::new(section.try_into().unwrap(), obs_dim, &low, &high, 0, 0).unwrap()),
+            other => panic!("{name}: agent {other}"),
+        };
+        assert_eq!(agent_box.name(), agent);
+        let lc: LoopConfig = table.remove("loop").unwrap().try_into().unwrap();
+        lc.validate().unwrap();
+        let rc: ReplayConfig = table.remove("replay").unwrap().try_into().unwrap();
+        rc.build(10, obs_dim, low.len()).unwrap();
+    }
+}
