@@ -4,20 +4,18 @@
 # and configs/Pendulum-v1.ddpg-per.toml (rl-baselines3-zoo: 20 000 steps, 10 000 random warm-up
 # steps, 200 updates after every 200-step episode, [400, 300] networks, batch 256, γ = 0.98,
 # Gaussian exploration σ = 0.1). Per seed:
-#   `regulus train --env Pendulum-v1 --agent A --seed S --out DIR`
-#   (DDPG-PER: `regulus train --config configs/Pendulum-v1.ddpg-per.toml --seed S --out DIR`),
-# then `regulus eval --run DIR --json` (10 deterministic episodes). Prints the mean return and
-# the training seconds per seed, the median over the seeds, and whether the median meets the
-# target ≥ −200 (a random policy scores about −1200 … −1500).
+#   `regulus train --env Pendulum-v1 --agent A --seed S --out DIR`, then
+#   `regulus eval --run DIR --json` (10 deterministic episodes).
+# Prints the mean return and the training seconds per seed, the median over the seeds, and
+# whether the median meets the target ≥ −200 (a random policy scores about −1200 … −1500).
 #
 # Usage: tools/acceptance_td3.sh [SEED ...]      (default seeds: 0 1 2)
 #   AGENTS      which agents (default: "td3 ddpg ddpg-per")
 #   OUT         where the run directories go (default: out/acceptance-td3, git-ignored;
 #               earlier runs there are removed)
 #   CARGO_TARGET_DIR is honoured.
-# Cost: 10 000 updates of [400, 300] networks at batch 256 per seed, about 1–2 min on an idle
-# core of this machine class (measured 21 min for one TD3 seed with the 2 cores shared by
-# ~10 other jobs).
+# Cost: 10 000 updates of [400, 300] networks at batch 256 per seed; measured on the 2 shared
+# cores of this machine class at load average 3–11: TD3 5–21 min, DDPG 3.5–5 min per seed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SEEDS=("$@")
@@ -35,8 +33,7 @@ echo "machine: $(lscpu | grep 'Model name' | sed 's/Model name: *//'), $(nproc) 
 status=0
 for agent in $AGENTS; do
     case $agent in
-        td3 | ddpg) how=(--env Pendulum-v1 --agent "$agent") ;;
-        ddpg-per) how=(--config configs/Pendulum-v1.ddpg-per.toml) ;;
+        td3 | ddpg | ddpg-per) ;;
         *) echo "unknown agent $agent (td3, ddpg or ddpg-per)" >&2; exit 2 ;;
     esac
     returns=()
@@ -47,7 +44,7 @@ for agent in $AGENTS; do
         rm -rf "$dir"
         mkdir -p "$(dirname "$dir")"
         start=$(date +%s.%N)
-        "$bin" train "${how[@]}" --seed "$seed" --out "$dir" --quiet >/dev/null
+        "$bin" train --env Pendulum-v1 --agent "$agent" --seed "$seed" --out "$dir" --quiet >/dev/null
         end=$(date +%s.%N)
         mean=$("$bin" eval --run "$dir" --json | python3 -c 'import json,sys; print(json.load(sys.stdin)["mean_return"])')
         returns+=("$mean")

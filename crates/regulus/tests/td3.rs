@@ -510,16 +510,19 @@ fn presets_parse_and_validate() {
         let env = regulus::env::make(table["env"].as_str().unwrap()).unwrap();
         let (low, high) = action_box(env.as_ref());
         let obs_dim = env.observation_space().dim();
-        let section = table.remove(&agent).unwrap_or_else(|| panic!("{name}: no [{agent}] section"));
-        let agent_box: Box<dyn Agent> = match agent.as_str() {
+        // `ddpg-per` is DDPG (a [ddpg] section) with a prioritized buffer.
+        let own = if agent == "ddpg-per" { "ddpg" } else { agent.as_str() };
+        let section = table.remove(own).unwrap_or_else(|| panic!("{name}: no [{own}] section"));
+        let agent_box: Box<dyn Agent> = match own {
             "td3" => Box::new(Td3::new(section.try_into().unwrap(), obs_dim, &low, &high, 0, 0).unwrap()),
             "ddpg" => Box::new(Ddpg::new(section.try_into().unwrap(), obs_dim, &low, &high, 0, 0).unwrap()),
             other => panic!("{name}: agent {other}"),
         };
-        assert_eq!(agent_box.name(), agent);
+        assert_eq!(agent_box.name(), own);
         let lc: LoopConfig = table.remove("loop").unwrap().try_into().unwrap();
         lc.validate().unwrap();
         let rc: ReplayConfig = table.remove("replay").unwrap().try_into().unwrap();
+        assert_eq!(agent == "ddpg-per", matches!(rc, ReplayConfig::Rank(_)), "{name}");
         rc.build(10, obs_dim, low.len()).unwrap();
     }
 }
