@@ -237,48 +237,36 @@ impl Storage {
 /// calls, small enough to live on the stack.
 const CHUNK: usize = 8192;
 
-pub(crate) fn write_f32s(w: &mut dyn Write, xs: &[f32]) -> io::Result<()> {
+/// Writes `xs` little-endian, `N` bytes each, through a stack buffer.
+fn write_le<T: Copy, const N: usize>(
+    w: &mut dyn Write,
+    xs: &[T],
+    to_le: impl Fn(T) -> [u8; N],
+) -> io::Result<()> {
     let mut buf = [0u8; CHUNK];
-    for chunk in xs.chunks(CHUNK / 4) {
-        for (b, x) in buf.chunks_exact_mut(4).zip(chunk) {
-            b.copy_from_slice(&x.to_le_bytes());
+    for chunk in xs.chunks(CHUNK / N) {
+        for (b, x) in buf.chunks_exact_mut(N).zip(chunk) {
+            b.copy_from_slice(&to_le(*x));
         }
-        w.write_all(&buf[..chunk.len() * 4])?;
+        w.write_all(&buf[..chunk.len() * N])?;
     }
     Ok(())
+}
+
+pub(crate) fn write_f32s(w: &mut dyn Write, xs: &[f32]) -> io::Result<()> {
+    write_le(w, xs, f32::to_le_bytes)
 }
 
 pub(crate) fn write_f64s(w: &mut dyn Write, xs: &[f64]) -> io::Result<()> {
-    let mut buf = [0u8; CHUNK];
-    for chunk in xs.chunks(CHUNK / 8) {
-        for (b, x) in buf.chunks_exact_mut(8).zip(chunk) {
-            b.copy_from_slice(&x.to_le_bytes());
-        }
-        w.write_all(&buf[..chunk.len() * 8])?;
-    }
-    Ok(())
+    write_le(w, xs, f64::to_le_bytes)
 }
 
 pub(crate) fn write_u64s(w: &mut dyn Write, xs: &[u64]) -> io::Result<()> {
-    let mut buf = [0u8; CHUNK];
-    for chunk in xs.chunks(CHUNK / 8) {
-        for (b, x) in buf.chunks_exact_mut(8).zip(chunk) {
-            b.copy_from_slice(&x.to_le_bytes());
-        }
-        w.write_all(&buf[..chunk.len() * 8])?;
-    }
-    Ok(())
+    write_le(w, xs, u64::to_le_bytes)
 }
 
 pub(crate) fn write_u32s(w: &mut dyn Write, xs: &[u32]) -> io::Result<()> {
-    let mut buf = [0u8; CHUNK];
-    for chunk in xs.chunks(CHUNK / 4) {
-        for (b, x) in buf.chunks_exact_mut(4).zip(chunk) {
-            b.copy_from_slice(&x.to_le_bytes());
-        }
-        w.write_all(&buf[..chunk.len() * 4])?;
-    }
-    Ok(())
+    write_le(w, xs, u32::to_le_bytes)
 }
 
 pub(crate) fn write_u64(w: &mut dyn Write, v: u64) -> io::Result<()> {
