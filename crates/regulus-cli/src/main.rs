@@ -5,6 +5,7 @@ mod files;
 mod lqr;
 mod plot;
 mod plot_robot;
+mod reproduce;
 mod simulate;
 mod solve;
 mod study;
@@ -29,6 +30,8 @@ enum Command {
     Lqr(lqr::LqrArgs),
     /// Solve a finite MDP (the slides' gridworld or a graph MDP) exactly or by learning.
     Solve(solve::SolveArgs),
+    /// Reproduce every experiment of the thesis and the survey's comparison, with REPORT.md.
+    Reproduce(reproduce::ReproduceArgs),
     /// Run one of the seed documents' studies (dp-vs-dqn) and write its data and plots.
     Study(study::StudyArgs),
     /// Train an agent (a new run, or --resume one) and write its run directory.
@@ -46,6 +49,7 @@ fn main() {
         Command::Lqr(args) => lqr::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Solve(args) => solve::run(args),
+        Command::Reproduce(args) => reproduce::run(args),
         Command::Study(args) => study::run_study(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => train::eval(args),

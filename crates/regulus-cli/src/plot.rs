@@ -7,6 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use regulus::agent::Trajectory;
 use regulus::env::Env;
+use regulus::study::figure::{self, Figure};
 use std::path::Path;
 use std::sync::Once;
 
@@ -39,19 +40,33 @@ pub struct Panel<'a> {
 
 /// Draws `panels` stacked vertically into `path` (PNG or SVG), atomically.
 pub fn panels(path: &Path, title: &str, x_label: &str, panels: &[Panel<'_>]) -> Result<()> {
+    let panels = panels
+        .iter()
+        .map(|p| figure::Panel {
+            y_label: p.y_label.clone(),
+            log_y: false,
+            curves: p.series.iter().map(|s| figure::Curve::new(s.label.clone(), s.points.to_vec())).collect(),
+        })
+        .collect();
+    let fig = Figure { file: String::new(), title: title.into(), x_label: x_label.into(), panels };
+    draw_figure(path, &fig)
+}
+
+/// Draws a study's figure into `path` (PNG or SVG), atomically.
+pub fn draw_figure(path: &Path, fig: &Figure) -> Result<()> {
     register_font();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let temp = files::temp_path(path);
-    let height = 60 + 220 * panels.len() as u32;
+    let height = 60 + 220 * fig.panels.len() as u32;
     match ext.as_deref() {
         Some("png") => {
             let root = BitMapBackend::new(&temp, (1000, height)).into_drawing_area();
-            draw(&root, title, x_label, panels)?;
+            draw(&root, fig)?;
             root.present().map_err(|e| anyhow!("could not write {}: {e}", path.display()))?;
         }
         Some("svg") => {
             let root = SVGBackend::new(&temp, (1000, height)).into_drawing_area();
-            draw(&root, title, x_label, panels)?;
+            draw(&root, fig)?;
             root.present().map_err(|e| anyhow!("could not write {}: {e}", path.display()))?;
         }
         _ => bail!("cannot tell the plot format of {}: use a .png or .svg file name", path.display()),
@@ -59,28 +74,40 @@ pub fn panels(path: &Path, title: &str, x_label: &str, panels: &[Panel<'_>]) -> 
     files::commit(&temp, path)
 }
 
-fn draw<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    title: &str,
-    x_label: &str,
-    panels: &[Panel<'_>],
-) -> Result<()>
+/// y as drawn: log10 on a log axis, where non-positive values have no place (None).
+fn shown(y: f64, log: bool) -> Option<f64> {
+    match (log, y.is_finite()) {
+        (_, false) => None,
+        (true, _) if y <= 0.0 => None,
+        (true, _) => Some(y.log10()),
+        (false, _) => Some(y),
+    }
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plotting failed: {e:?}");
     root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-    let areas = root.split_evenly((panels.len(), 1));
-    for (area, panel) in areas.iter().zip(panels) {
-        let all = panel.series.iter().flat_map(|s| s.points.iter());
+    let root = root.titled(&fig.title, ("sans-serif", 22)).map_err(err)?;
+    let areas = root.split_evenly((fig.panels.len().max(1), 1));
+    for (area, panel) in areas.iter().zip(&fig.panels) {
+        let log = panel.log_y;
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for &(x, y) in all {
-            if x.is_finite() && y.is_finite() {
+        let mut extend = |x: f64, y: f64| {
+            if let (true, Some(y)) = (x.is_finite(), shown(y, log)) {
                 x0 = x0.min(x);
                 x1 = x1.max(x);
                 y0 = y0.min(y);
                 y1 = y1.max(y);
+            }
+        };
+        for c in &panel.curves {
+            c.points.iter().for_each(|&(x, y)| extend(x, y));
+            for (&(x, _), &(lo, hi)) in c.points.iter().zip(c.band.iter().flatten()) {
+                extend(x, lo);
+                extend(x, hi);
             }
         }
         if x0 > x1 {
@@ -96,22 +123,34 @@ where
             .y_label_area_size(70)
             .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
             .map_err(err)?;
+        let y_desc = if log { format!("log10 {}", panel.y_label) } else { panel.y_label.clone() };
         chart
             .configure_mesh()
-            .x_desc(x_label)
-            .y_desc(panel.y_label.as_str())
+            .x_desc(fig.x_label.as_str())
+            .y_desc(y_desc)
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(err)?;
-        for (k, series) in panel.series.iter().enumerate() {
+        for (k, curve) in panel.curves.iter().enumerate() {
             let color = Palette99::pick(k).to_rgba();
+            if let Some(band) = &curve.band {
+                let upper = curve.points.iter().zip(band).filter_map(|(p, b)| Some((p.0, shown(b.1, log)?)));
+                let lower =
+                    curve.points.iter().zip(band).rev().filter_map(|(p, b)| Some((p.0, shown(b.0, log)?)));
+                let outline: Vec<(f64, f64)> = upper.chain(lower).collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled())))
+                    .map_err(err)?;
+            }
+            let points: Vec<(f64, f64)> =
+                curve.points.iter().filter_map(|&(x, y)| Some((x, shown(y, log)?))).collect();
             chart
-                .draw_series(LineSeries::new(series.points.iter().copied(), color.stroke_width(2)))
+                .draw_series(LineSeries::new(points, color.stroke_width(2)))
                 .map_err(err)?
-                .label(series.label.as_str())
+                .label(curve.label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
-        if panel.series.len() > 1 {
+        if panel.curves.len() > 1 {
             chart
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.8))

@@ -27,14 +27,12 @@ pub struct StudyArgs {
     out: PathBuf,
 }
 
-const LAYERED16: &str = include_str!("../../../tests/fixtures/mdp/layered16.csv");
-
 /// Runs `regulus study`.
 pub fn run_study(args: &StudyArgs) -> Result<()> {
     anyhow::ensure!(args.name == "dp-vs-dqn", "unknown study `{}`; available: dp-vs-dqn", args.name);
     let graph = match &args.mdp {
         Some(p) => GraphMdp::from_path(p)?,
-        None => GraphMdp::from_csv_str(LAYERED16)?,
+        None => GraphMdp::from_csv_str(regulus::study::dp_vs_dqn::LAYERED16_CSV)?,
     };
     let config = DpVsDqnConfig { episodes: args.episodes, seed: args.seed, ..DpVsDqnConfig::default() };
     let result = run(graph.mdp(), &config)?;

@@ -2,6 +2,7 @@
 
 use crate::plot;
 use anyhow::{bail, Context, Result};
+use regulus::train::overrides::resolve_config;
 use regulus::train::run::{self, TrainConfig};
 use regulus::train::{evaluate, mean_std, Progress};
 use serde_json::json;
@@ -41,35 +42,13 @@ pub struct TrainArgs {
 }
 
 /// Where presets live: `configs/` next to the working directory or the repository's.
-fn preset_path(env: &str, agent: &str) -> Option<PathBuf> {
+pub(crate) fn preset_path(env: &str, agent: &str) -> Option<PathBuf> {
     let name = format!("{env}.{agent}.toml");
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
     [PathBuf::from("configs"), repo].into_iter().map(|d| d.join(&name)).find(|p| p.exists())
 }
 
-/// Applies `key=value` (dotted keys; the value read as TOML, else as a string) to a table.
-fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<()> {
-    let Some((key, value)) = assignment.split_once('=') else {
-        bail!("--set {assignment}: write KEY=VALUE, e.g. --set dqn.learning_rate=1e-3");
-    };
-    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
-        Ok(mut t) => t.remove("v").expect("parsed one key"),
-        Err(_) => toml::Value::String(value.to_string()),
-    };
-    let parts: Vec<&str> = key.trim().split('.').collect();
-    let mut node = table;
-    for part in &parts[..parts.len() - 1] {
-        node = node
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .with_context(|| format!("--set {key}: `{part}` is not a table"))?;
-    }
-    node.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
-}
-
-fn resolve_config(args: &TrainArgs) -> Result<TrainConfig> {
+fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
     let (env, agent) = match (&args.env, &args.agent) {
         (Some(e), Some(a)) => (e.clone(), a.clone()),
         _ if args.config.is_some() => (String::new(), String::new()),
@@ -86,30 +65,25 @@ fn resolve_config(args: &TrainArgs) -> Result<TrainConfig> {
             preset
         }
     };
-    let mut table = match &path {
+    let preset = match &path {
         Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
-            toml::from_str::<toml::Table>(&text)
-                .with_context(|| format!("{} is not valid TOML", p.display()))?
+            Some(std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?)
         }
-        None => toml::Table::new(),
+        None => None,
     };
-    if !env.is_empty() {
-        table.insert("env".into(), toml::Value::String(env));
-        table.insert("agent".into(), toml::Value::String(agent));
-    }
+    let mut overrides = Vec::new();
     if let Some(steps) = args.steps {
-        apply_override(&mut table, &format!("loop.total_steps={steps}"))?;
+        overrides.push(format!("loop.total_steps={steps}"));
     }
     if let Some(seed) = args.seed {
-        apply_override(&mut table, &format!("seed={seed}"))?;
+        overrides.push(format!("seed={seed}"));
     }
-    for s in &args.set {
-        apply_override(&mut table, s)?;
-    }
-    let text = toml::to_string(&table).expect("a table serializes");
-    Ok(TrainConfig::from_toml(&text)?)
+    overrides.extend(args.set.iter().cloned());
+    let config = resolve_config(preset.as_deref(), &env, &agent, &overrides);
+    config.with_context(|| match &path {
+        Some(p) => format!("the config {} with the command's overrides", p.display()),
+        None => "the command's settings".to_string(),
+    })
 }
 
 fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
@@ -140,7 +114,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let summary = if let Some(dir) = &args.resume {
         run::resume(dir, args.steps, &mut reporter(args.quiet))?
     } else {
-        let config = resolve_config(args)?;
+        let config = config_of(args)?;
         let out = args.out.clone().context("give --out DIR for the run directory")?;
         run::start(&config, &out, &mut reporter(args.quiet))?
     };

@@ -158,3 +158,20 @@ fn solve_reproduces_the_slides_second_iteration() {
     let o = regulus(&["solve", "--mdp", "gridworld", "--method", "simplex"]);
     assert!(!o.status.success());
 }
+
+#[test]
+fn reproduce_rejects_bad_flags_and_foreign_directories_before_training() {
+    let o = regulus(&["reproduce", "--jobs", "0", "--out", "/nonexistent/x"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--jobs must be at least 1"), "{}", stderr(&o));
+    let o = regulus(&["reproduce", "--quick", "--full"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
+    // A directory holding runs from before is not overwritten without --resume.
+    let dir = temp_dir("reproduce-existing");
+    std::fs::create_dir_all(dir.join("runs/pendulum-balance.dqn.s0")).unwrap();
+    let o = regulus(&["reproduce", "--out", dir.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
+    assert!(dir.join("runs/pendulum-balance.dqn.s0").exists());
+}

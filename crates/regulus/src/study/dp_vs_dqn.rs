@@ -19,6 +19,9 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
+/// The 16-node layered graph MDP the study ships (in the spirit of thesis Fig. 8), as CSV.
+pub const LAYERED16_CSV: &str = include_str!("../../../../tests/fixtures/mdp/layered16.csv");
+
 /// Settings of the study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

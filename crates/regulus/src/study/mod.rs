@@ -1,7 +1,13 @@
-//! The experiments of the seed documents, as library functions that return their data; the
-//! CLI writes the tables and plots.
+//! The experiments of the seed documents, as library functions that return their data (and
+//! write CSV tables and a markdown report); the CLI draws the figures.
 
 pub mod dp_vs_dqn;
+pub mod figure;
+pub mod logs;
+pub mod reproduce;
+pub mod seeds;
+pub mod sweep;
+pub mod swingup;
 
 /// Why a study could not run.
 #[derive(Debug, thiserror::Error)]
@@ -15,4 +21,15 @@ pub enum StudyError {
     /// The env failed.
     #[error(transparent)]
     Env(#[from] crate::env::EnvError),
+    /// A training run failed.
+    #[error(transparent)]
+    Train(#[from] crate::train::TrainError),
+    /// Reading or writing a file failed.
+    #[error("{context}: {source}")]
+    Io {
+        /// What was being done.
+        context: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
 }

@@ -17,6 +17,7 @@
 pub mod checkpoint;
 pub mod metrics;
 pub mod on_policy;
+pub mod overrides;
 pub mod run;
 
 use crate::agent::{to_env_action, Agent, Policy};

@@ -1,0 +1,153 @@
+//! Training the jobs of a reproduction on a pool of worker threads (rayon), each job in its
+//! own run directory, reusing runs that are already there when asked to.
+//!
+//! Every run is seeded on its own, so the results do not depend on the number of workers or
+//! on the order in which they finish.
+
+use super::plan::Job;
+use crate::study::StudyError;
+use crate::train::overrides::resolve_config;
+use crate::train::run::{self, TrainConfig};
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// A preset's TOML text for (env, agent), if there is one.
+pub type PresetSource = dyn Fn(&str, &str) -> Option<String> + Sync;
+
+/// What happened to one job.
+#[derive(Debug, Clone, PartialEq)]
+pub enum JobEvent {
+    /// Training started (or resumed from a checkpoint).
+    Started {
+        /// The job's name.
+        name: String,
+        /// It continues an earlier run.
+        resumed: bool,
+    },
+    /// The job is done.
+    Finished {
+        /// The job's name.
+        name: String,
+        /// Seconds spent training in this call (0 when the run was complete already).
+        seconds: f64,
+        /// The last evaluation's mean return.
+        last_eval: Option<f64>,
+        /// Jobs finished so far, and in all.
+        done: usize,
+        /// Jobs in all.
+        total: usize,
+    },
+}
+
+/// The resolved config of a job: its preset with the job's overrides.
+pub fn job_config(job: &Job, presets: &PresetSource) -> Result<TrainConfig, StudyError> {
+    let preset = presets(&job.env, &job.agent);
+    resolve_config(preset.as_deref(), &job.env, &job.agent, &job.overrides).map_err(|e| {
+        StudyError::Config(format!("job {} (preset for {} with {}): {e}", job.name, job.env, job.agent))
+    })
+}
+
+fn train_one(config: &TrainConfig, dir: &Path, resume: bool) -> Result<(bool, Option<f64>), StudyError> {
+    let mut quiet = |_: &crate::train::Progress| ControlFlow::Continue(());
+    if dir.join("checkpoint.bin").exists() {
+        let existing = run::read_config(dir)?;
+        if &existing != config {
+            return Err(StudyError::Config(format!(
+                "{} holds a run with another config (another scale or preset); reproduce into a new --out directory",
+                dir.display()
+            )));
+        }
+        if !resume {
+            return Err(StudyError::Config(format!(
+                "{} already holds a trained run; pass --resume to reuse it or choose a new --out directory",
+                dir.display()
+            )));
+        }
+        let summary = run::resume(dir, None, &mut quiet)?;
+        return Ok((true, summary.last_eval));
+    }
+    if dir.exists() {
+        // A run stopped before its first checkpoint holds nothing worth keeping.
+        std::fs::remove_dir_all(dir).map_err(|e| StudyError::Io {
+            context: format!("removing the unfinished {}", dir.display()),
+            source: e,
+        })?;
+    }
+    let summary = run::start(config, dir, &mut quiet)?;
+    Ok((false, summary.last_eval))
+}
+
+/// Trains every job into `runs/<name>` under `out` with `workers` threads and returns the
+/// run directories in the jobs' order (the first error, in that order, if any failed). With `resume`, runs already in `out` are continued
+/// or reused; without it, they are an error.
+pub fn train_jobs(
+    jobs: &[Job],
+    presets: &PresetSource,
+    out: &Path,
+    workers: usize,
+    resume: bool,
+    events: &(dyn Fn(&JobEvent) + Sync),
+) -> Result<Vec<PathBuf>, StudyError> {
+    let configs = jobs.iter().map(|j| job_config(j, presets)).collect::<Result<Vec<_>, _>>()?;
+    let runs = out.join("runs");
+    std::fs::create_dir_all(&runs)
+        .map_err(|e| StudyError::Io { context: format!("creating {}", runs.display()), source: e })?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers.max(1))
+        .build()
+        .map_err(|e| StudyError::Config(format!("could not start {workers} worker threads: {e}")))?;
+    // Workers take the jobs in the plan's order (longest first) from a shared counter, so
+    // the long runs start at once and the short ones fill in at the end.
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let total = jobs.len();
+    let results: Vec<Mutex<Option<Result<PathBuf, StudyError>>>> =
+        jobs.iter().map(|_| Mutex::new(None)).collect();
+    pool.scope(|scope| {
+        for _ in 0..workers.max(1) {
+            scope.spawn(|_| loop {
+                if failed.load(Ordering::SeqCst) {
+                    break;
+                }
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let (Some(job), Some(config)) = (jobs.get(k), configs.get(k)) else { break };
+                let dir = runs.join(&job.name);
+                let resumed = dir.join("checkpoint.bin").exists();
+                events(&JobEvent::Started { name: job.name.clone(), resumed });
+                let started = Instant::now();
+                let outcome = train_one(config, &dir, resume);
+                let finished = done.fetch_add(1, Ordering::SeqCst) + 1;
+                // After a failure the others finish their runs but start no new ones.
+                failed.fetch_or(outcome.is_err(), Ordering::SeqCst);
+                if let Ok((_, last_eval)) = &outcome {
+                    events(&JobEvent::Finished {
+                        name: job.name.clone(),
+                        seconds: started.elapsed().as_secs_f64(),
+                        last_eval: *last_eval,
+                        done: finished,
+                        total,
+                    });
+                }
+                *results[k].lock().expect("no worker panics while holding it") = Some(outcome.map(|_| dir));
+            });
+        }
+    });
+    let results: Vec<Option<Result<PathBuf, StudyError>>> =
+        results.into_iter().map(|m| m.into_inner().expect("no worker panicked")).collect();
+    let mut dirs = Vec::with_capacity(total);
+    for r in results {
+        match r {
+            Some(Ok(dir)) => dirs.push(dir),
+            Some(Err(e)) => return Err(e),
+            None => {}
+        }
+    }
+    if dirs.len() < total {
+        return Err(StudyError::Config("a training run failed; see above".into()));
+    }
+    Ok(dirs)
+}
