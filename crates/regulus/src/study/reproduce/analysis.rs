@@ -526,27 +526,26 @@ impl Results {
                 panels: vec![Panel { y_label: "total reward".into(), log_y: false, curves }],
             });
         }
-        let bound_curve = |q: &super::analysis::QTrace| {
-            q.q_bound.map(|b| {
-                let last = q.mean_q.last().map_or(1.0, |p| p.0);
-                Curve::new("r_max / (1 − γ)", vec![(1.0, b), (last, b)])
-            })
+        // The bound drawn across every episode of the traces it is compared with.
+        let bound_curve = |traces: &[&QTrace]| -> Option<Curve> {
+            let last = traces.iter().filter_map(|q| q.mean_q.last().map(|p| p.0)).fold(1.0, f64::max);
+            traces[0].q_bound.map(|b| Curve::new("r_max / (1 − γ)", vec![(1.0, b), (last, b)]))
         };
         let cart: Vec<&QTrace> = self.stability.iter().filter(|q| q.env == "cartpole-balance").collect();
         if !cart.is_empty() {
             let mut curves: Vec<Curve> =
                 cart.iter().map(|q| Curve::new(q.agent.clone(), q.mean_q.clone())).collect();
-            curves.extend(bound_curve(cart[0]));
+            curves.extend(bound_curve(&cart));
             figs.push(Figure {
                 file: "figures/stability_cartpole_ddpg_td3.png".into(),
                 title: "cartpole-balance: mean Q of the sampled batches per episode (thesis Fig. 11)".into(),
                 x_label: "training episode".into(),
-                panels: vec![Panel { y_label: "mean Q (log)".into(), log_y: true, curves }],
+                panels: vec![Panel { y_label: "mean Q".into(), log_y: true, curves }],
             });
         }
         if let Some(q) = self.stability.iter().find(|q| q.agent == "DQN") {
             let mut qc = vec![Curve::new("DQN", q.mean_q.clone())];
-            qc.extend(bound_curve(q));
+            qc.extend(bound_curve(&[q]));
             figs.push(Figure {
                 file: "figures/stability_furuta_dqn.png".into(),
                 title: "furuta-balance, DQN: return and mean Q per episode (thesis Figs. 12–13)".into(),
@@ -557,7 +556,7 @@ impl Results {
                         log_y: false,
                         curves: vec![Curve::new("DQN", q.returns.clone())],
                     },
-                    Panel { y_label: "mean Q (log)".into(), log_y: true, curves: qc },
+                    Panel { y_label: "mean Q".into(), log_y: true, curves: qc },
                 ],
             });
         }

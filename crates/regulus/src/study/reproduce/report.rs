@@ -17,8 +17,11 @@ fn verdict(agrees: Option<bool>) -> &'static str {
 
 fn finding_rows(s: &mut String, findings: &[Finding], prefix: &str) {
     let _ = writeln!(s, "| | thesis | ours | |\n|---|---|---|---|");
+    // A `|` inside a cell (|θ₀|) would end it.
+    let cell = |t: &str| t.replace('|', "\\|");
     for f in findings.iter().filter(|f| f.id.starts_with(prefix)) {
-        let _ = writeln!(s, "| `{}` | {} | {} | {} |", f.id, f.thesis, f.ours, verdict(f.agrees));
+        let _ =
+            writeln!(s, "| `{}` | {} | {} | {} |", f.id, cell(&f.thesis), cell(&f.ours), verdict(f.agrees));
     }
     s.push('\n');
 }
