@@ -2,9 +2,11 @@
 
 use crate::plot;
 use anyhow::{bail, Context, Result};
+use regulus::agent::rollout;
+use regulus::env::ResetOptions;
 use regulus::train::overrides::resolve_config;
 use regulus::train::run::{self, TrainConfig};
-use regulus::train::{evaluate, mean_std, Progress};
+use regulus::train::{mean_std, Progress};
 use serde_json::json;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -159,16 +161,29 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let run::TrainedRun { mut policy, mut env, config } = run::load_policy(&args.run)?;
-    let returns = evaluate(env.as_mut(), policy.as_mut(), args.episodes, args.seed)?;
+    // Episode k starts from the reset seeded seed + k, as in the training loop's evaluations.
+    let mut returns = Vec::with_capacity(args.episodes);
+    let mut successes = Vec::new();
+    for k in 0..args.episodes as u64 {
+        let seed = Some(args.seed.wrapping_add(k));
+        let episode = rollout(env.as_mut(), policy.as_mut(), usize::MAX, seed, &ResetOptions::default())?;
+        returns.push(episode.total_reward());
+        successes.extend(episode.is_success());
+    }
     let (mean, std) = mean_std(&returns);
+    let success_rate = (!successes.is_empty())
+        .then(|| successes.iter().filter(|s| **s).count() as f64 / successes.len() as f64);
     if args.json {
-        println!(
-            "{}",
-            json!({ "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std, "returns": returns })
-        );
+        let mut v = json!({ "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std, "returns": returns });
+        if let Some(rate) = success_rate {
+            v["success_rate"] = json!(rate);
+        }
+        println!("{v}");
     } else {
+        let success =
+            success_rate.map(|r| format!(", goal reached in {:.0} %", 100.0 * r)).unwrap_or_default();
         println!(
-            "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes",
+            "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes{success}",
             config.agent,
             config.env,
             returns.len()

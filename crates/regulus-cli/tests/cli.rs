@@ -175,3 +175,40 @@ fn reproduce_rejects_bad_flags_and_foreign_directories_before_training() {
     assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
     assert!(dir.join("runs/pendulum-balance.dqn.s0").exists());
 }
+
+#[test]
+fn eval_reports_the_success_rate_on_goal_tasks_only() {
+    let dir = temp_dir("eval-success");
+    for (env, agent) in [("robot-nav", "td3"), ("pendulum-balance", "td3")] {
+        let run = dir.join(env);
+        let o = regulus(&[
+            "train",
+            "--env",
+            env,
+            "--agent",
+            agent,
+            "--steps",
+            "300",
+            "--set",
+            "loop.learning_starts=100",
+            "--set",
+            "loop.eval_every=0",
+            "--set",
+            "td3.hidden=[8, 8]",
+            "--quiet",
+            "--out",
+            run.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = regulus(&["eval", "--run", run.to_str().unwrap(), "--episodes", "3", "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["returns"].as_array().unwrap().len(), 3);
+        if env == "robot-nav" {
+            let rate = v["success_rate"].as_f64().expect("robot-nav reports success_rate");
+            assert!((0.0..=1.0).contains(&rate));
+        } else {
+            assert!(v.get("success_rate").is_none(), "{v}");
+        }
+    }
+}

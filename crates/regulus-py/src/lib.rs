@@ -328,12 +328,8 @@ fn train(
     config: &str,
     callback: Option<PyObject>,
 ) -> PyResult<PyObject> {
-    use regulus::train::run::{self, TrainConfig};
-    let mut table: toml::Table = toml::from_str(config).map_err(value_error)?;
-    table.insert("env".into(), toml::Value::String(env_id.into()));
-    table.insert("agent".into(), toml::Value::String(agent.into()));
-    let config =
-        TrainConfig::from_toml(&toml::to_string(&table).map_err(value_error)?).map_err(value_error)?;
+    use regulus::train::{overrides::resolve_config, run};
+    let config = resolve_config(Some(config), env_id, agent, &[]).map_err(value_error)?;
     let out = std::path::PathBuf::from(out);
     let summary = py
         .allow_threads(|| {

@@ -104,6 +104,13 @@ class RegulusVectorEnv(_GymVectorEnv):
         self.render_mode = None
 
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if options:
+            raise ValueError("RegulusVectorEnv.reset takes no options; reset a single RegulusEnv to set a state")
+        if seed is None and not getattr(self, "_seeded", False):
+            # An unseeded first reset is random (as Gymnasium's), not the seed-0 start of every
+            # process; later unseeded resets continue the copies' own generators.
+            seed = int(np.random.SeedSequence().generate_state(1, np.uint64)[0] >> 1)
+        self._seeded = True
         return self._env.reset(seed), {}
 
     def step(self, actions):

@@ -128,6 +128,8 @@ pub struct Transition {
     pub terminated: bool,
     /// The step truncated the episode.
     pub truncated: bool,
+    /// The env's `is_success` after the step (tasks with a goal).
+    pub is_success: Option<bool>,
 }
 
 /// A recorded episode: the initial state and one [`Transition`] per step.
@@ -143,6 +145,11 @@ impl Trajectory {
     /// Sum of the rewards.
     pub fn total_reward(&self) -> f64 {
         self.steps.iter().map(|s| s.reward).sum()
+    }
+
+    /// Whether the episode ended at the task's goal (`None` for tasks without one).
+    pub fn is_success(&self) -> Option<bool> {
+        self.steps.last().and_then(|s| s.is_success)
     }
 }
 
@@ -167,6 +174,7 @@ pub fn rollout(
         let step = env.step(to_env_action(&space, &action))?;
         obs.copy_from_slice(step.obs);
         let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+        let is_success = step.info.is_success;
         steps.push(Transition {
             step: k,
             time: k as f64 * env.dt(),
@@ -175,6 +183,7 @@ pub fn rollout(
             reward,
             terminated,
             truncated,
+            is_success,
         });
         if terminated || truncated {
             break;

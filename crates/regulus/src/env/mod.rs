@@ -53,6 +53,9 @@ pub struct Info {
     pub cost: f64,
     /// Steps taken since the last reset.
     pub elapsed_steps: usize,
+    /// Whether the task's goal is reached (Gymnasium's and SB3's `is_success`), for tasks with
+    /// a goal (robot navigation: arrival); `None` for the others.
+    pub is_success: Option<bool>,
 }
 
 /// The result of one [`Env::step`].

@@ -264,7 +264,7 @@ impl Env for PlantEnv {
             reward: self.task.offset - cost,
             terminated,
             truncated: false,
-            info: Info { cost, elapsed_steps: self.elapsed },
+            info: Info { cost, elapsed_steps: self.elapsed, is_success: None },
         })
     }
     fn observation(&self) -> &[f64] {

@@ -699,7 +699,11 @@ impl Env for RobotNav {
             reward: shaping - cost,
             terminated,
             truncated: false,
-            info: Info { cost, elapsed_steps: self.elapsed },
+            info: Info {
+                cost,
+                elapsed_steps: self.elapsed,
+                is_success: Some(self.outcome == Outcome::Arrived),
+            },
         })
     }
 

@@ -203,16 +203,12 @@ fn success_rate(
     policy: &mut dyn crate::agent::Policy,
     episodes: usize,
 ) -> Result<f64, StudyError> {
-    // Arrival pays the bonus (+10) and a collision the penalty (−15), so a terminating step
-    // with a positive reward is an arrival with the navigation task's defaults.
     let mut arrived = 0;
-    let horizon = 100_000;
     for k in 0..episodes {
+        // Seeds apart from the training and evaluation resets: fresh start/goal pairs.
         let seed = 1_000_000 + k as u64;
-        let t = crate::agent::rollout(env, policy, horizon, Some(seed), &ResetOptions::default())?;
-        if t.steps.last().is_some_and(|s| s.terminated && s.reward > 0.0) {
-            arrived += 1;
-        }
+        let t = crate::agent::rollout(env, policy, usize::MAX, Some(seed), &ResetOptions::default())?;
+        arrived += usize::from(t.is_success() == Some(true));
     }
     Ok(arrived as f64 / episodes.max(1) as f64)
 }
