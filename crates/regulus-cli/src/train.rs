@@ -91,7 +91,12 @@ fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
 fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
     let started = std::time::Instant::now();
     let mut last_print = 0.0;
+    let mut warned = false;
     move |p: &Progress| {
+        if let (Some(w), false, false) = (&p.q_overestimate, warned, quiet) {
+            warned = true;
+            eprintln!("\nwarning: {w}");
+        }
         let now = started.elapsed().as_secs_f64();
         if quiet || (now - last_print < 1.0 && p.step < p.total_steps) {
             return ControlFlow::Continue(());
@@ -135,6 +140,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         if summary.stopped_early { " (stopped at the return threshold)" } else { "" },
         dir.display()
     );
+    if let Some(w) = &summary.q_overestimate {
+        eprintln!("warning: {w} (recorded in {})", dir.join("warnings.csv").display());
+    }
     Ok(())
 }
 

@@ -2,9 +2,10 @@
 //! (forward + backward + Adam) of a two-hidden-layer ReLU critic at hidden width 256 and 64
 //! and batch 256 and 64, acting (a batch-1 forward of an actor), and a TD3-like update (two
 //! critics, the actor through a critic, three target forwards and Polyak averaging) to set
-//! beside the prototype's table in DESIGN.md. One thread; µs per op.
+//! beside the prototype's table in DESIGN.md; one real TD3 update of the library's agent in
+//! FLOP/s next to a plain sgemm's. One thread; µs per op.
 
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use regulus::nn::{self, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec};
@@ -22,6 +23,7 @@ fn net(input: usize, hidden: usize, output: usize, out_act: Activation, seed: u6
         output,
         activation: Activation::Relu,
         output_activation: out_act,
+        layer_norm: false,
     };
     Mlp::new(spec, &mut Pcg64Mcg::seed_from_u64(seed))
 }
@@ -158,5 +160,79 @@ fn td3_like(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, update, act, td3_like);
+/// Multiply-adds of one TD3 update (two critics, policy delay 2) at batch `b` for networks
+/// `obs → h1 → h2 → out`: the target actor and both target critics forward; each critic
+/// forward, dW and dX (no dX into its input); every other update the actor forward, critic 1
+/// forward and dX down to its input, and the actor's dW and dX (not into its input).
+fn td3_update_macs(b: usize, obs: usize, act: usize, h1: usize, h2: usize) -> f64 {
+    let net = |input: usize, output: usize| (input * h1 + h1 * h2 + h2 * output) as f64 * b as f64;
+    let (actor, critic) = (net(obs, act), net(obs + act, 1));
+    let (actor_in, critic_in) = ((b * obs * h1) as f64, (b * (obs + act) * h1) as f64);
+    let every = actor + 2.0 * critic + 2.0 * (3.0 * critic - critic_in);
+    let delayed = actor + 2.0 * critic + 2.0 * actor - actor_in;
+    every + delayed / 2.0
+}
+
+/// One `Agent::update` of the library's TD3 on Pendulum-v1-shaped data (3 observations, 1
+/// action) at the two settings the benchmarks compare: SB3's [400, 300] at batch 256 and
+/// RLtools' [64, 64] at batch 100. Throughput is in FLOP (2 per multiply-add of the products;
+/// Adam, sampling and the rest count nothing), so criterion's `elem/s` reads as FLOP/s; the
+/// `sgemm` group beside it gives `matrixmultiply`'s plain 256³ product in the same run.
+fn td3_agent(c: &mut Criterion) {
+    use regulus::agent::td3::{Td3, Td3Config};
+    use regulus::agent::Agent;
+    use regulus::replay::ReplayConfig;
+
+    let mut g = c.benchmark_group("td3_agent_update");
+    g.measurement_time(Duration::from_secs(5)).warm_up_time(Duration::from_secs(1));
+    for (h1, h2, batch) in [(400, 300, 256), (64, 64, 100)] {
+        let config = Td3Config { hidden: vec![h1, h2], batch_size: batch, ..Td3Config::default() };
+        let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 1).unwrap();
+        let mut replay = ReplayConfig::Uniform.build(10_000, 3, 1).unwrap();
+        let mut rng = Pcg64Mcg::seed_from_u64(2);
+        for _ in 0..10_000 {
+            let o: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let o2: Vec<f32> = (0..3).map(|_| rng.random_range(-1.0..1.0)).collect();
+            replay.push(&o, &[rng.random_range(-2.0..2.0)], rng.random_range(-16.0..0.0), &o2, false);
+        }
+        g.throughput(Throughput::Elements((2.0 * td3_update_macs(batch, 3, 1, h1, h2)) as u64));
+        g.bench_function(BenchmarkId::new(format!("H{h1}x{h2}"), format!("B{batch}")), |bch| {
+            bch.iter(|| agent.update(replay.as_mut(), &mut rng))
+        });
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("sgemm");
+    g.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1));
+    let n = 256;
+    let (a, b) = (data(n * n, 20), data(n * n, 21));
+    let mut out = vec![0.0f32; n * n];
+    g.throughput(Throughput::Elements(2 * (n * n * n) as u64));
+    g.bench_function("matrixmultiply_256", |bch| {
+        bch.iter(|| {
+            // SAFETY: all three matrices are n×n row-major, as the strides say.
+            unsafe {
+                matrixmultiply::sgemm(
+                    n,
+                    n,
+                    n,
+                    1.0,
+                    a.as_ptr(),
+                    n as isize,
+                    1,
+                    b.as_ptr(),
+                    n as isize,
+                    1,
+                    0.0,
+                    out.as_mut_ptr(),
+                    n as isize,
+                    1,
+                )
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, update, act, td3_like, td3_agent);
 criterion_main!(benches);

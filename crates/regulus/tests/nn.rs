@@ -17,7 +17,14 @@ fn randn(rng: &mut Pcg64Mcg, n: usize, scale: f32) -> Vec<f32> {
 }
 
 fn spec(input: usize, hidden: &[usize], output: usize, act: Activation, out_act: Activation) -> MlpSpec {
-    MlpSpec { input, hidden: hidden.to_vec(), output, activation: act, output_activation: out_act }
+    MlpSpec {
+        input,
+        hidden: hidden.to_vec(),
+        output,
+        activation: act,
+        output_activation: out_act,
+        layer_norm: false,
+    }
 }
 
 /// Central difference step in f64: truncation error ~h², rounding ~1e-16/h, both far below
@@ -69,23 +76,50 @@ fn act64(a: Activation, z: f64) -> f64 {
     }
 }
 
-/// The MLP's forward pass written from its documented layout, in f64.
+/// The MLP's forward pass written from its documented layout, in f64: per layer
+/// z = x Wᵀ + b, then for a normalized layer ẑ = (z − mean z)/√(var z + 1e-5) (biased
+/// variance, over the layer's units) and g ⊙ ẑ + β, then the activation.
 fn ref_forward(net: &Mlp, params: &[f64], input: &[f64], batch: usize) -> Vec<f64> {
     let mut x = input.to_vec();
     for l in net.layers() {
         let mut y = vec![0.0; batch * l.output];
         for b in 0..batch {
-            for o in 0..l.output {
-                let mut z = params[l.bias_offset + o];
-                for i in 0..l.input {
-                    z += params[l.weight_offset + o * l.input + i] * x[b * l.input + i];
+            let mut z: Vec<f64> = (0..l.output)
+                .map(|o| {
+                    let w = &params[l.weight_offset + o * l.input..l.weight_offset + (o + 1) * l.input];
+                    params[l.bias_offset + o]
+                        + w.iter().zip(&x[b * l.input..]).map(|(w, x)| w * x).sum::<f64>()
+                })
+                .collect();
+            if let Some(at) = l.norm_offset {
+                let n = l.output as f64;
+                let mean = z.iter().sum::<f64>() / n;
+                let var = z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+                for (o, v) in z.iter_mut().enumerate() {
+                    *v = params[at + o] * (*v - mean) / (var + 1e-5).sqrt() + params[at + l.output + o];
                 }
-                y[b * l.output + o] = act64(l.activation, z);
+            }
+            for (o, v) in z.into_iter().enumerate() {
+                y[b * l.output + o] = act64(l.activation, v);
             }
         }
         x = y;
     }
     x
+}
+
+/// Moves layer-normalization gains to U(0.5, 1.5) and biases to U(−0.5, 0.5), so that tests
+/// see them away from their initial 1 and 0 (a no-op without normalization).
+fn perturbed_norms(net: &mut Mlp, g: &mut Pcg64Mcg) {
+    let layers = net.layers().to_vec();
+    for l in layers {
+        if let Some(at) = l.norm_offset {
+            for k in 0..2 * l.output {
+                let u: f32 = g.random_range(-0.5..0.5);
+                net.params_mut()[at + k] = if k < l.output { 1.0 + u } else { u };
+            }
+        }
+    }
 }
 
 fn to64(v: &[f32]) -> Vec<f64> {
@@ -100,7 +134,8 @@ fn dot64(a: &[f64], r: &[f32]) -> f64 {
 /// differences of `L = Σ r ⊙ output` for random `r`.
 fn check_mlp(spec: MlpSpec, batch: usize, seed: u64) {
     let mut g = rng(seed);
-    let net = Mlp::new(spec.clone(), &mut g);
+    let mut net = Mlp::new(spec.clone(), &mut g);
+    perturbed_norms(&mut net, &mut g);
     let x = randn(&mut g, batch * spec.input, 1.5);
     let r = randn(&mut g, batch * spec.output, 1.0);
     let mut cache = Cache::new(&spec, batch);
@@ -133,12 +168,74 @@ fn mlp_backward_matches_finite_differences_at_batch_1() {
 
 #[test]
 fn mlp_backward_matches_finite_differences_at_batch_above_1() {
-    // Batch 3 runs the per-row loops, 9 and 33 the matrix products.
+    // Batch 1 (the test above) runs the row loops; 3, 9 and 33 the batched kernel, with
+    // register blocks of 3 rows and of 6 rows plus tails.
     for (batch, seed) in [(3, 4), (9, 5), (33, 6)] {
         check_mlp(spec(4, &[17, 9], 3, Activation::Relu, Activation::Tanh), batch, seed);
         check_mlp(spec(4, &[12], 2, Activation::Tanh, Activation::Identity), batch, seed + 10);
         check_mlp(spec(2, &[10, 10, 10], 1, Activation::Relu, Activation::Identity), batch, seed + 20);
     }
+}
+
+/// `spec` with layer normalization.
+fn normed(mut s: MlpSpec) -> MlpSpec {
+    s.layer_norm = true;
+    s
+}
+
+fn check_normed_mlp(s: MlpSpec, batch: usize, seed: u64) {
+    check_mlp(normed(s), batch, seed);
+}
+
+#[test]
+fn layer_norm_backward_matches_finite_differences() {
+    // Batch 1 (row loops) and 3, 9, 33 (the kernel); ReLU and tanh, one to three hidden
+    // layers; the engine's random gains and biases come from `perturbed_norms` in check_mlp.
+    for (batch, seed) in [(1, 40), (3, 41), (9, 42), (33, 43)] {
+        check_normed_mlp(spec(4, &[17, 9], 3, Activation::Relu, Activation::Tanh), batch, seed);
+        check_normed_mlp(spec(3, &[12], 2, Activation::Tanh, Activation::Identity), batch, seed + 10);
+        check_normed_mlp(spec(2, &[10, 10, 10], 1, Activation::Relu, Activation::Identity), batch, seed + 20);
+    }
+}
+
+#[test]
+fn layer_norm_layout_init_and_predict() {
+    let s = normed(spec(3, &[16, 8], 2, Activation::Relu, Activation::Tanh));
+    let net = Mlp::new(s.clone(), &mut rng(5));
+    // Each hidden layer adds a gain and a bias per unit; the output layer is not normalized.
+    assert_eq!(net.num_params(), (3 * 16 + 16 + 2 * 16) + (16 * 8 + 8 + 2 * 8) + (8 * 2 + 2));
+    let layers = net.layers();
+    assert_eq!(layers[0].norm_offset, Some(3 * 16 + 16));
+    assert_eq!(layers[1].weight_offset, 3 * 16 + 16 + 2 * 16);
+    assert_eq!(layers[2].norm_offset, None);
+    for l in &layers[..2] {
+        let at = l.norm_offset.unwrap();
+        assert!(net.params()[at..at + l.output].iter().all(|&g| g == 1.0), "gains start at 1");
+        assert!(net.params()[at + l.output..at + 2 * l.output].iter().all(|&b| b == 0.0), "biases at 0");
+    }
+    // The linear layers draw exactly what the same spec without normalization draws.
+    let plain = Mlp::new(spec(3, &[16, 8], 2, Activation::Relu, Activation::Tanh), &mut rng(5));
+    for (a, b) in layers.iter().zip(plain.layers()) {
+        assert_eq!(
+            &net.params()[a.weight_offset..a.bias_offset + a.output],
+            &plain.params()[b.weight_offset..b.bias_offset + b.output]
+        );
+    }
+    // predict (no cache) agrees with forward, and a cache without normalization is refused.
+    let x = randn(&mut rng(6), 20 * 3, 1.0);
+    let mut cache = Cache::new(&s, 20);
+    let y = net.forward(&x, 20, &mut cache).to_vec();
+    let mut p = vec![0.0; 20 * 2];
+    net.predict(&x, 20, &mut p);
+    for (a, b) in y.iter().zip(&p) {
+        assert!((a - b).abs() < 1e-5, "forward {a} vs predict {b}");
+    }
+    let plain_cache = Cache::new(&spec(3, &[16, 8], 2, Activation::Relu, Activation::Tanh), 20);
+    let refused = std::panic::catch_unwind(move || {
+        let mut c = plain_cache;
+        net.forward(&x, 20, &mut c);
+    });
+    assert!(refused.is_err(), "a cache for the plain spec must not serve the normalized one");
 }
 
 #[test]
@@ -187,6 +284,27 @@ fn backward_accumulates_and_can_repeat() {
     net.backward(&mut cache, &r, &mut twice, None);
     for (a, b) in once.iter().zip(&twice) {
         assert!((2.0 * a - b).abs() <= 1e-6 * (1.0 + a.abs()), "{a} {b}");
+    }
+}
+
+#[test]
+fn backward_input_gives_backwards_input_gradient_and_no_parameter_gradient() {
+    // Batch 1 (row loops) and 100 (the kernel, with a 4-wide input as a critic's [s | a]).
+    for batch in [1, 100] {
+        let spec = spec(4, &[64, 64], 1, Activation::Relu, Activation::Identity);
+        let mut g = rng(31);
+        let net = Mlp::new(spec.clone(), &mut g);
+        let x = randn(&mut g, batch * 4, 1.0);
+        let r = randn(&mut g, batch, 1.0);
+        let mut cache = Cache::new(&spec, batch);
+        net.forward(&x, batch, &mut cache);
+        let mut grads = vec![0.0; net.num_params()];
+        let mut full = vec![f32::NAN; x.len()];
+        net.backward(&mut cache, &r, &mut grads, Some(&mut full));
+        let mut only = vec![f32::NAN; x.len()];
+        net.backward_input(&mut cache, &r, &mut only);
+        assert_eq!(bits(&only), bits(&full), "batch {batch}");
+        assert!(full.iter().any(|&v| v != 0.0));
     }
 }
 
@@ -668,6 +786,33 @@ fn save_load_round_trip_is_bit_identical() {
 }
 
 #[test]
+fn layer_norm_networks_round_trip_as_version_2_and_plain_ones_stay_version_1() {
+    let s = MlpSpec { layer_norm: true, ..spec(3, &[16, 8], 2, Activation::Relu, Activation::Tanh) };
+    let mut g = rng(12);
+    let mut net = Mlp::new(s.clone(), &mut g);
+    perturbed_norms(&mut net, &mut g);
+    let mut adam = Adam::new(net.num_params(), AdamConfig::default());
+    train_steps(&mut net, &mut adam, 3, 13);
+    let mut bytes = Vec::new();
+    nn::save_to(&mut bytes, &net, Some(&adam)).unwrap();
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 2);
+    assert_eq!(bytes[26], 1);
+    let (back, back_adam) = nn::load_from(&mut &bytes[..]).unwrap();
+    assert_eq!(back.spec(), &s);
+    assert_eq!(bits(back.params()), bits(net.params()));
+    assert_eq!(back_adam.unwrap(), adam);
+
+    // A network without normalization is written exactly as format version 1 was, so files
+    // from earlier builds and for earlier builds keep reading.
+    let (plain, _) = trained_pair();
+    let mut bytes = Vec::new();
+    nn::save_to(&mut bytes, &plain, None).unwrap();
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 1);
+    assert_eq!(&bytes[24..28], &[0, 1, 0, 0], "ReLU, tanh, no normalization, zero");
+    assert!(!nn::load_from(&mut &bytes[..]).unwrap().0.spec().layer_norm);
+}
+
+#[test]
 fn path_save_is_atomic_and_load_refuses_trailing_bytes() {
     let dir = std::env::temp_dir().join(format!("regulus-nn-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -731,8 +876,18 @@ fn corrupted_files_give_the_right_error() {
     assert!(err.to_string().starts_with("not a regulus network file"), "{err}");
 
     let mut b = good.clone();
+    b[8..12].copy_from_slice(&3u32.to_le_bytes());
+    assert!(matches!(load(&b), NnError::UnsupportedVersion { found: 3, supported: 2 }));
+    assert!(load(&b).to_string().contains("reads versions 1 to 2"), "{}", load(&b));
+
+    // The layer-normalization byte: only version 2 may set it, and only to 0 or 1.
+    let mut b = good.clone();
+    b[26] = 1;
+    assert!(matches!(load(&b), NnError::Corrupt(m) if m.contains("version-1")));
+    let mut b = good.clone();
     b[8..12].copy_from_slice(&2u32.to_le_bytes());
-    assert!(matches!(load(&b), NnError::UnsupportedVersion { found: 2, supported: 1 }));
+    b[26] = 2;
+    assert!(matches!(load(&b), NnError::Corrupt(m) if m.contains("layer-normalization byte 2")));
 
     let mut b = good.clone();
     b[12] = 0x80;

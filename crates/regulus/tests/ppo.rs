@@ -75,6 +75,7 @@ fn orthogonal_init_gives_orthonormal_rows_or_columns() {
         output: 2,
         activation: Activation::Tanh,
         output_activation: Activation::Identity,
+        layer_norm: false,
     };
     let mut rng = Pcg64Mcg::seed_from_u64(0);
     let mut net = Mlp::new(spec, &mut rng);

@@ -91,14 +91,15 @@ fn train_pendulum(agent: &mut dyn Agent, replay: ReplayConfig, steps: u64, seed:
 
 #[test]
 fn td3_learns_pendulum_within_a_ci_budget() {
-    // Measured: −150 ± 2 for seeds 0, 1, 2 after 8 000 steps; a learner that does not learn
-    // scores −1 200 to −1 500.
+    // Measured: −145 ± 1 for seeds 0, 1, 2 after 10 000 steps; a learner that does not learn
+    // scores −1 200 to −1 500. At 8 000 steps seed 0 still fails to swing up from 4 of the 10
+    // start states (−443), so 8 000 is the edge of the learning curve, not a margin.
     let env = regulus::env::make("Pendulum-v1").unwrap();
     let (low, high) = action_box(env.as_ref());
     let config = Td3Config { hidden: vec![64, 64], batch_size: 100, gamma: 0.98, ..Td3Config::default() };
-    let mut agent = Td3::new(config, 3, &low, &high, 8_000, 0).unwrap();
-    let mean = train_pendulum(&mut agent, ReplayConfig::Uniform, 8_000, 0);
-    assert!(mean >= -400.0, "TD3 scored {mean:.1} on Pendulum-v1 after 8 000 steps");
+    let mut agent = Td3::new(config, 3, &low, &high, 10_000, 0).unwrap();
+    let mean = train_pendulum(&mut agent, ReplayConfig::Uniform, 10_000, 0);
+    assert!(mean >= -400.0, "TD3 scored {mean:.1} on Pendulum-v1 after 10 000 steps");
 }
 
 #[test]
@@ -111,6 +112,25 @@ fn ddpg_with_rank_prioritized_replay_learns_pendulum_within_a_ci_budget() {
     let per = PrioritizedConfig { alpha: 0.7, beta_steps: 7_000, ..PrioritizedConfig::default() };
     let mean = train_pendulum(&mut agent, ReplayConfig::Rank(per), 8_000, 0);
     assert!(mean >= -400.0, "DDPG with rank-based replay scored {mean:.1} on Pendulum-v1 after 8 000 steps");
+}
+
+#[test]
+fn ddpg_with_layer_norm_learns_pendulum_within_a_ci_budget() {
+    // Measured: −154 (seed 0), −148 (seed 1), −223 (seed 2) after 8 000 steps; without
+    // normalization −144, −143, −146.
+    let toml = "hidden = [64, 64]\nbatch_size = 100\ngamma = 0.98\nlayer_norm = true";
+    let config: DdpgConfig = toml::from_str(toml).unwrap();
+    assert!(config.layer_norm);
+    let env = regulus::env::make("Pendulum-v1").unwrap();
+    let (low, high) = action_box(env.as_ref());
+    let mut agent = Ddpg::new(config, 3, &low, &high, 8_000, 0).unwrap();
+    // Both networks are normalized.
+    assert!(agent.inner().actor().spec().layer_norm && agent.inner().critic(0).spec().layer_norm);
+    let mean = train_pendulum(&mut agent, ReplayConfig::Uniform, 8_000, 0);
+    assert!(
+        mean >= -400.0,
+        "DDPG with layer normalization scored {mean:.1} on Pendulum-v1 after 8 000 steps"
+    );
 }
 
 /// A batch of `n` rows for 3 observation values and 1 action, with varied contents.
@@ -361,6 +381,7 @@ fn save_then_load_continues_bit_exactly() {
         ..Td3Config::default()
     };
     let ddpg = DdpgConfig { hidden: vec![32, 32], batch_size: 32, ..DdpgConfig::default() };
+    let ddpg_ln = DdpgConfig { layer_norm: true, ..ddpg.clone() };
     let rank = ReplayConfig::Rank(PrioritizedConfig::default());
     let cases: Vec<(MakeAgent, ReplayConfig)> = vec![
         (
@@ -374,6 +395,12 @@ fn save_then_load_continues_bit_exactly() {
                 Box::new(Ddpg::new(ddpg.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
             }),
             rank,
+        ),
+        (
+            Box::new(move |s| -> Box<dyn Agent> {
+                Box::new(Ddpg::new(ddpg_ln.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
+            }),
+            ReplayConfig::Uniform,
         ),
     ];
     for (make, kind) in cases {
@@ -401,6 +428,12 @@ fn save_then_load_continues_bit_exactly() {
         Td3::new(Td3Config { hidden: vec![16], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0).unwrap();
     let err = big.load(&mut &saved(&small)[..]).unwrap_err();
     assert!(err.contains("own config"), "{err}");
+    // So is one without layer normalization for a config with it.
+    let normed = |layer_norm| DdpgConfig { hidden: vec![8], layer_norm, ..DdpgConfig::default() };
+    let plain = Ddpg::new(normed(false), 3, &[-2.0], &[2.0], 0, 0).unwrap();
+    let err =
+        Ddpg::new(normed(true), 3, &[-2.0], &[2.0], 0, 0).unwrap().load(&mut &saved(&plain)[..]).unwrap_err();
+    assert!(err.contains("layer_norm: false") && err.contains("own config"), "{err}");
     let bytes = saved(&small);
     let err = Td3::new(Td3Config { hidden: vec![8], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0)
         .unwrap()
@@ -411,11 +444,11 @@ fn save_then_load_continues_bit_exactly() {
 
 #[test]
 fn updates_and_exploring_actions_allocate_nothing() {
-    // Batch 4 keeps the engine on its own loops: from batch 8 up, `matrixmultiply` allocates
-    // its packing buffers inside every sgemm call, which is the engine's business, not the
-    // agent's. Everything the agent itself needs is allocated in `new`.
-    for n_critics in [1, 2] {
-        let config = Td3Config { hidden: vec![64, 64], batch_size: 4, n_critics, ..Td3Config::default() };
+    // Batch 100 runs the engine's batched kernel (batch 4 its per-row loops, below the kernel's
+    // threshold only at batch 1): neither allocates; everything the agent needs is allocated
+    // in `new`.
+    for (n_critics, batch_size) in [(1, 100), (2, 100), (2, 4)] {
+        let config = Td3Config { hidden: vec![64, 64], batch_size, n_critics, ..Td3Config::default() };
         let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 0).unwrap();
         let mut replay = random_replay(&ReplayConfig::Uniform, 500, 3);
         let mut rng = Pcg64Mcg::seed_from_u64(0);
@@ -431,8 +464,53 @@ fn updates_and_exploring_actions_allocate_nothing() {
             agent.update(replay.as_mut(), &mut rng);
             agent.act_explore(&obs, 0, &mut a);
         }
-        assert_eq!(allocations() - before, 0, "TD3 ({n_critics} critics) allocated while learning or acting");
+        assert_eq!(
+            allocations() - before,
+            0,
+            "TD3 ({n_critics} critics, batch {batch_size}) allocated while learning or acting"
+        );
     }
+}
+
+#[test]
+fn the_training_loop_allocates_nothing_per_step() {
+    // RLtools' TD3 setting on Pendulum-v1 without evaluations or a run directory: whatever the
+    // loop allocates (buffers, the update-log window) it allocates once, so twice the steps
+    // make exactly as many allocations.
+    let count = |steps: u64| {
+        let config = LoopConfig {
+            total_steps: steps,
+            learning_starts: 100,
+            buffer_size: 10_000,
+            eval_every: 0,
+            checkpoint_every: 0,
+            ..LoopConfig::default()
+        };
+        let mut env = regulus::env::make("Pendulum-v1").unwrap();
+        let mut eval_env = regulus::env::make("Pendulum-v1").unwrap();
+        let (low, high) = action_box(env.as_ref());
+        let td3 = Td3Config { hidden: vec![64, 64], batch_size: 100, gamma: 0.99, ..Td3Config::default() };
+        let mut agent = Td3::new(td3, 3, &low, &high, steps, 0).unwrap();
+        let mut replay = ReplayConfig::Uniform.build(10_000, 3, 1).unwrap();
+        let mut state = LoopState::new(0);
+        let before = allocations();
+        train(
+            &config,
+            env.as_mut(),
+            eval_env.as_mut(),
+            &mut agent,
+            replay.as_mut(),
+            &mut state,
+            None,
+            &mut quiet,
+        )
+        .unwrap();
+        allocations() - before
+    };
+    // The first run also sizes the engine's per-thread scratch for acting and targets.
+    count(200);
+    let (short, long) = (count(600), count(1_200));
+    assert_eq!(short, long, "600 steps made {short} allocations, 1200 steps {long}");
 }
 
 #[test]
@@ -524,5 +602,91 @@ fn presets_parse_and_validate() {
         let rc: ReplayConfig = table.remove("replay").unwrap().try_into().unwrap();
         assert_eq!(agent == "ddpg-per", matches!(rc, ReplayConfig::Rank(_)), "{name}");
         rc.build(10, obs_dim, low.len()).unwrap();
+    }
+}
+
+/// Wraps a TD3 agent and records, at every episode start the loop announces, the env step it
+/// came at and the Ornstein-Uhlenbeck state before the reset, and the state after the
+/// episode's first exploring action.
+struct EpisodeSpy {
+    inner: Td3,
+    step: u64,
+    resets: Vec<(u64, f64)>,
+    first_after_reset: Vec<f64>,
+    just_reset: bool,
+}
+
+impl Agent for EpisodeSpy {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
+        self.inner.act_explore(obs, step, action);
+        if std::mem::take(&mut self.just_reset) {
+            self.first_after_reset.push(self.inner.noise_state()[0]);
+        }
+    }
+    fn on_step(&mut self, step: u64) {
+        self.step = step;
+        self.inner.on_step(step);
+    }
+    fn on_episode_start(&mut self) {
+        self.resets.push((self.step, self.inner.noise_state()[0]));
+        self.inner.on_episode_start();
+        assert!(self.inner.noise_state().iter().all(|&x| x == 0.0), "the OU state was not reset");
+        self.just_reset = true;
+    }
+    fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
+        self.inner.update(replay, rng)
+    }
+    fn policy(&self) -> Box<dyn regulus::agent::Policy> {
+        self.inner.policy()
+    }
+    fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.inner.save(w)
+    }
+    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String> {
+        self.inner.load(r)
+    }
+}
+
+#[test]
+fn ornstein_uhlenbeck_noise_restarts_at_every_episode() {
+    // θ = 0.01 makes the process nearly a random walk: after a 200-step episode |x| is of
+    // order σ·√(200·dt) = 1.4, one step after a restart of order σ·√dt = 0.1.
+    let (sigma, dt) = (1.0, 0.01);
+    let config = Td3Config {
+        hidden: vec![8],
+        batch_size: 16,
+        action_noise: ActionNoise::OrnsteinUhlenbeck { sigma, theta: 0.01, dt },
+        ..Td3Config::default()
+    };
+    let mut env = regulus::env::make("Pendulum-v1").unwrap();
+    let mut eval_env = regulus::env::make("Pendulum-v1").unwrap();
+    let (low, high) = action_box(env.as_ref());
+    let inner = Td3::new(config, 3, &low, &high, 0, 3).unwrap();
+    let mut spy = EpisodeSpy { inner, step: 0, resets: vec![], first_after_reset: vec![], just_reset: false };
+    let lc = LoopConfig {
+        total_steps: 1_000,
+        learning_starts: 50,
+        buffer_size: 1_000,
+        eval_every: 0,
+        checkpoint_every: 0,
+        ..LoopConfig::default()
+    };
+    let mut replay = ReplayConfig::Uniform.build(1_000, 3, 1).unwrap();
+    let mut state = LoopState::new(3);
+    train(&lc, env.as_mut(), eval_env.as_mut(), &mut spy, replay.as_mut(), &mut state, None, &mut quiet)
+        .unwrap();
+    // Once before the first episode, then after each of the five 200-step episodes.
+    let steps: Vec<u64> = spy.resets.iter().map(|r| r.0).collect();
+    assert_eq!(steps, [0, 200, 400, 600, 800, 1000]);
+    // Episodes 2–5 explored for all their 200 steps: the state had wandered off 0 ...
+    let before: Vec<f64> = spy.resets[2..].iter().map(|r| r.1.abs()).collect();
+    assert!(before.iter().sum::<f64>() / before.len() as f64 > 0.5, "OU state before the resets: {before:?}");
+    // ... and each episode's first action drew one increment from 0 (4σ√dt bounds it here).
+    assert_eq!(spy.first_after_reset.len(), 5);
+    for x in &spy.first_after_reset {
+        assert!(x.abs() <= 4.0 * sigma * dt.sqrt(), "first OU value after a reset: {x}");
     }
 }

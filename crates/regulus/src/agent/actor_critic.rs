@@ -35,10 +35,10 @@ pub enum ActionNoise {
     /// discretized as Stable-Baselines3 does:
     /// `x ← x + θ(0 − x)·dt + σ·√dt·N(0, 1)`.
     ///
-    /// The [`crate::agent::Agent`] interface has no episode-start hook, so the process is
-    /// not reset between episodes (SB3 resets it to 0); it is stationary with standard
-    /// deviation σ·√(dt / 2θ), so this only removes the correlation across an episode
-    /// boundary.
+    /// The process restarts from x = 0 at every episode start
+    /// ([`crate::agent::Agent::on_episode_start`], called by the training loop after each
+    /// reset), as SB3's does; within an episode it tends to the stationary standard deviation
+    /// σ·√(dt / 2θ).
     OrnsteinUhlenbeck {
         /// Diffusion σ (≥ 0).
         sigma: f64,

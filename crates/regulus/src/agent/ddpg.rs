@@ -19,8 +19,9 @@
 //! | 15–16 actor on ∇_θ (1/N) Σ Q(s, μ(s)) | step 5, every update (d = 1) |
 //! | 18–20 soft target updates | step 6 |
 //!
-//! Batch or layer normalization of the original paper is not offered (the network engine has
-//! no normalization layers).
+//! The original paper normalized with batch normalization; `layer_norm = true` offers layer
+//! normalization instead (after every hidden linear map of actor and critic, before the
+//! ReLU, with learnable gain and bias), which needs no batch statistics when acting.
 
 use super::actor_critic::ActionNoise;
 use super::td3::{Td3, Td3Config};
@@ -50,6 +51,9 @@ pub struct DdpgConfig {
     /// Clip the gradient norms of critic and actor to this (default: no clipping, as SB3).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_grad_norm: Option<f64>,
+    /// Layer normalization after every hidden linear map of actor and critic, before the
+    /// ReLU (default false, as SB3).
+    pub layer_norm: bool,
 }
 
 impl Default for DdpgConfig {
@@ -63,6 +67,7 @@ impl Default for DdpgConfig {
             tau: td3.tau,
             action_noise: td3.action_noise,
             max_grad_norm: td3.max_grad_norm,
+            layer_norm: td3.layer_norm,
         }
     }
 }
@@ -82,6 +87,7 @@ impl DdpgConfig {
             n_critics: 1,
             action_noise: self.action_noise,
             max_grad_norm: self.max_grad_norm,
+            layer_norm: self.layer_norm,
         }
     }
 
@@ -126,6 +132,12 @@ impl Agent for Ddpg {
     }
     fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
         self.0.act_explore(obs, step, action)
+    }
+    fn on_episode_start(&mut self) {
+        self.0.on_episode_start()
+    }
+    fn q_bound(&self, reward_bound: f64) -> Option<f64> {
+        self.0.q_bound(reward_bound)
     }
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
         self.0.update(replay, rng)

@@ -182,6 +182,7 @@ impl Dqn {
             output: out,
             activation: Activation::Relu,
             output_activation: Activation::Identity,
+            layer_norm: false,
         };
         let online = Mlp::new(spec.clone(), &mut rng);
         let target = online.clone();
@@ -288,6 +289,11 @@ impl Agent for Dqn {
         };
     }
 
+    /// r⁺/(1 − γ): Q(s, a) estimates a plain discounted return.
+    fn q_bound(&self, reward_bound: f64) -> Option<f64> {
+        super::discounted_return_bound(reward_bound, self.config.gamma)
+    }
+
     fn on_step(&mut self, step: u64) {
         if step % self.config.target_update_interval == 0 {
             polyak_update(self.target.params_mut(), self.online.params(), self.config.tau as f32);
@@ -359,7 +365,7 @@ impl Agent for Dqn {
         }
         replay.update_priorities(&self.batch.indices, &self.td);
         let mean_q = self.q_sa.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
-        UpdateStats { loss: loss as f64, actor_loss: 0.0, mean_q, grad_norm: grad_norm as f64 }
+        UpdateStats { loss: loss as f64, actor_loss: 0.0, mean_q, mean_q2: None, grad_norm: grad_norm as f64 }
     }
 
     fn policy(&self) -> Box<dyn Policy> {

@@ -33,8 +33,11 @@ pub struct UpdateStats {
     pub loss: f64,
     /// Actor loss (0 for value-based agents).
     pub actor_loss: f64,
-    /// Mean Q of the sampled batch — the thesis's instability diagnostic (§3.2).
+    /// Mean Q of the sampled batch — the thesis's instability diagnostic (§3.2); with two
+    /// critics (TD3, SAC), critic 1's.
     pub mean_q: f64,
+    /// Mean Q of the batch under the second critic, for agents that have one (TD3, SAC).
+    pub mean_q2: Option<f64>,
     /// Gradient norm before clipping.
     pub grad_norm: f64,
 }
@@ -50,6 +53,16 @@ pub trait Agent: Send {
     fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]);
     /// Called after every env step (target-network schedules).
     fn on_step(&mut self, _step: u64) {}
+    /// Called by the training loop right after every env reset, before the episode's first
+    /// action: agents with per-episode state (the Ornstein-Uhlenbeck exploration noise of
+    /// DDPG and TD3) restart it here. The default does nothing.
+    fn on_episode_start(&mut self) {}
+    /// The largest value the agent's Q estimates (what [`UpdateStats::mean_q`] averages) can
+    /// truly take when no step pays more than `reward_bound`, such as
+    /// [`discounted_return_bound`]; `None` (the default) for agents with nothing to check.
+    fn q_bound(&self, _reward_bound: f64) -> Option<f64> {
+        None
+    }
     /// One gradient update from a batch of `replay`.
     fn update(&mut self, replay: &mut dyn crate::replay::ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats;
     /// The current deterministic policy, as a snapshot.
@@ -58,6 +71,13 @@ pub trait Agent: Send {
     fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()>;
     /// Restores what [`Agent::save`] wrote; the agent must have been built with the same config.
     fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String>;
+}
+
+/// r⁺/(1 − γ) with r⁺ = max(r_max, 0): no discounted return exceeds it when no step pays more
+/// than `reward_bound` (rewards stop at a terminal state, so a negative r_max bounds returns
+/// only by 0). `None` for γ ≥ 1, where returns need not be bounded.
+pub fn discounted_return_bound(reward_bound: f64, gamma: f64) -> Option<f64> {
+    (gamma < 1.0).then(|| reward_bound.max(0.0) / (1.0 - gamma))
 }
 
 /// Interprets an action buffer for `space` as an [`Action`].

@@ -508,6 +508,7 @@ impl From<PpoStats> for UpdateStats {
             loss: s.value_loss,
             actor_loss: s.policy_loss,
             mean_q: s.mean_value,
+            mean_q2: None,
             grad_norm: s.grad_norm,
         }
     }
@@ -573,6 +574,7 @@ impl Ppo {
             output,
             activation: config.activation,
             output_activation: Activation::Identity,
+            layer_norm: false,
         };
         let mut actor = Mlp::new(spec(act_dim), &mut rng);
         let mut critic = Mlp::new(spec(1), &mut rng);

@@ -220,7 +220,6 @@ pub struct Sac {
     actor_grads: Vec<f32>,
     q1_grads: Vec<f32>,
     q2_grads: Vec<f32>,
-    scratch_grads: Vec<f32>,
     // Buffers of acting.
     act_obs: Vec<f32>,
     act_raw: Vec<f32>,
@@ -234,6 +233,7 @@ fn actor_spec(obs_dim: usize, act_dim: usize, hidden: &[usize]) -> MlpSpec {
         output: 2 * act_dim,
         activation: Activation::Relu,
         output_activation: Activation::Identity,
+        layer_norm: false,
     }
 }
 
@@ -244,6 +244,7 @@ fn critic_spec(obs_dim: usize, act_dim: usize, hidden: &[usize]) -> MlpSpec {
         output: 1,
         activation: Activation::Relu,
         output_activation: Activation::Identity,
+        layer_norm: false,
     }
 }
 
@@ -303,7 +304,6 @@ impl Sac {
             actor_grads: vec![0.0; actor.num_params()],
             q1_grads: vec![0.0; q1.num_params()],
             q2_grads: vec![0.0; q1.num_params()],
-            scratch_grads: vec![0.0; q1.num_params()],
             act_obs: vec![0.0; obs_dim],
             act_raw: vec![0.0; 2 * act_dim],
             act_head: TanhGaussian::new(act_dim, 1),
@@ -432,7 +432,7 @@ impl Agent for Sac {
         // 5. Critic step: J_Q = ½ Σ_j mse(Q_j(o, a), y).
         Self::critic_input(&self.batch.obs, &self.batch.actions, od, ad, &mut self.q_in);
         let mut critic_loss = 0.0f64;
-        let mut mean_q = 0.0f64;
+        let (mut mean_q, mut mean_q2) = (0.0f64, 0.0f64);
         let mut grad_norm = 0.0f64;
         for (j, (net, cache, adam, grads)) in [
             (&mut self.q1, &mut self.q1_cache, &mut self.q1_adam, &mut self.q1_grads),
@@ -442,8 +442,11 @@ impl Agent for Sac {
         .enumerate()
         {
             let q = net.forward(&self.q_in, b, cache);
+            let batch_mean = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
             if j == 0 {
-                mean_q = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+                mean_q = batch_mean;
+            } else {
+                mean_q2 = batch_mean;
             }
             critic_loss += 0.5 * mse(q, &self.y, None, &mut self.grad_q) as f64;
             self.grad_q.iter_mut().for_each(|g| *g *= 0.5);
@@ -476,8 +479,8 @@ impl Agent for Sac {
         for (net, cache, grad_out) in
             [(&self.q1, &mut self.q1_cache, &self.q1_out), (&self.q2, &mut self.q2_cache, &self.q2_out)]
         {
-            self.scratch_grads.fill(0.0);
-            net.backward(cache, grad_out, &mut self.scratch_grads, Some(&mut self.grad_q_in));
+            // Only dJ/dã: the critics' parameters are not trained by the policy step.
+            net.backward_input(cache, grad_out, &mut self.grad_q_in);
             for (ga, row) in self.grad_action.chunks_exact_mut(ad).zip(self.grad_q_in.chunks_exact(od + ad)) {
                 for (g, r) in ga.iter_mut().zip(&row[od..]) {
                     *g += r;
@@ -497,11 +500,26 @@ impl Agent for Sac {
             polyak_update(self.q1_target.params_mut(), self.q1.params(), tau);
             polyak_update(self.q2_target.params_mut(), self.q2.params(), tau);
         }
-        UpdateStats { loss: critic_loss, actor_loss, mean_q, grad_norm: grad_norm.sqrt() }
+        UpdateStats {
+            loss: critic_loss,
+            actor_loss,
+            mean_q,
+            mean_q2: Some(mean_q2),
+            grad_norm: grad_norm.sqrt(),
+        }
     }
 
     fn policy(&self) -> Box<dyn Policy> {
         Box::new(SacPolicy::new(self.actor.clone(), &self.low, &self.high))
+    }
+
+    /// Soft Q values include the entropy bonus: V(s′) = E[Q − α log π] ≤ Q_max + α·d·ln 2
+    /// (no density on [−1, 1]ᵈ has more entropy than the uniform one), so
+    /// Q_max ≤ (r⁺ + γ·α·d·ln 2)/(1 − γ), with the current α.
+    fn q_bound(&self, reward_bound: f64) -> Option<f64> {
+        let gamma = self.config.gamma;
+        let bonus = gamma * self.ent_coef() * self.act_dim as f64 * std::f64::consts::LN_2;
+        super::discounted_return_bound(reward_bound.max(0.0) + bonus, gamma)
     }
 
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {

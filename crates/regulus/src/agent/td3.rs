@@ -32,9 +32,10 @@
 //! target; then a length-prefixed JSON object with the agent's generator, the update count,
 //! the last actor loss and the Ornstein-Uhlenbeck state (floats as bit patterns).
 //!
-//! Every buffer is allocated in [`Td3::new`]; an update allocates nothing. Layer
-//! normalization (an option of some DDPG implementations) is not offered: the network engine
-//! in [`crate::nn`] has no normalization layers.
+//! Every buffer is allocated in [`Td3::new`]; an update allocates nothing. `layer_norm = true`
+//! puts a layer normalization (learnable gain and bias) after every hidden linear map of the
+//! actor and the critics, before the ReLU — the option some DDPG implementations offer
+//! (Plappert et al. 2018 normalize both networks so).
 
 use super::actor_critic::{ActionBox, ActionNoise, DeterministicPolicy};
 use super::{Agent, Policy, UpdateStats};
@@ -78,6 +79,9 @@ pub struct Td3Config {
     /// no clipping, as SB3).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_grad_norm: Option<f64>,
+    /// Layer normalization after every hidden linear map, before the ReLU, in the actor and
+    /// every critic (default false, as SB3; see [`crate::nn::MlpSpec::layer_norm`]).
+    pub layer_norm: bool,
 }
 
 impl Default for Td3Config {
@@ -94,6 +98,7 @@ impl Default for Td3Config {
             n_critics: 2,
             action_noise: ActionNoise::default(),
             max_grad_norm: None,
+            layer_norm: false,
         }
     }
 }
@@ -199,8 +204,6 @@ pub struct Td3 {
     /// dJ/d[s | a] through critic 1, and its action columns dJ/dμ.
     grad_sa: Vec<f32>,
     grad_actor_out: Vec<f32>,
-    /// Parameter gradients of critic 1 from the actor step, discarded.
-    critic_scratch: Vec<f32>,
     /// Acting: μ(s) of one observation, the noisy action, the OU state.
     act_out: Vec<f32>,
     act_noisy: Vec<f64>,
@@ -252,6 +255,7 @@ impl Td3 {
             output: act_dim,
             activation: Activation::Relu,
             output_activation: Activation::Tanh,
+            layer_norm: config.layer_norm,
         };
         let critic_spec = MlpSpec {
             input: obs_dim + act_dim,
@@ -259,6 +263,7 @@ impl Td3 {
             output: 1,
             activation: Activation::Relu,
             output_activation: Activation::Identity,
+            layer_norm: config.layer_norm,
         };
         actor_spec.validate().map_err(|e| format!("{section}.hidden: {e}"))?;
         critic_spec.validate().map_err(|e| format!("{section}.hidden: {e}"))?;
@@ -286,7 +291,6 @@ impl Td3 {
             actor_adam: Adam::new(actor.num_params(), adam),
             actor_cache: Cache::new(&actor_spec, b),
             actor_grads: vec![0.0; actor.num_params()],
-            critic_scratch: vec![0.0; critic_spec.num_params()],
             actor,
             critics,
             batch: Batch::new(b, obs_dim, act_dim),
@@ -362,6 +366,12 @@ impl Td3 {
     /// Critic updates done so far.
     pub fn updates(&self) -> u64 {
         self.updates
+    }
+
+    /// The Ornstein-Uhlenbeck state x (one value per action coordinate; stays 0 with
+    /// Gaussian noise). [`Agent::on_episode_start`] sets it to 0.
+    pub fn noise_state(&self) -> &[f64] {
+        &self.noise_state
     }
 
     /// The TD targets y (steps 2–3 of an update) of a batch built with
@@ -479,7 +489,9 @@ impl Td3 {
             self.td[i] = (self.critics[0].q[i] - self.y[i]).abs();
         }
         replay.update_priorities(&self.batch.indices, &self.td);
-        let mean_q = self.critics[0].q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+        let batch_mean = |q: &[f32]| q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+        let mean_q = batch_mean(&self.critics[0].q);
+        let mean_q2 = self.critics.get(1).map(|c| batch_mean(&c.q));
 
         // 5. Delayed policy update (lines 28–30), SB3's counting: the d-th, 2d-th, … update.
         self.updates += 1;
@@ -494,14 +506,8 @@ impl Td3 {
             let q = critic.net.forward(&self.sa, b, &mut critic.cache);
             self.last_actor_loss = -q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
             critic.grad_q.fill(-1.0 / b as f32);
-            // ∇_a Q_1 through the critic's input; its parameter gradient is discarded.
-            self.critic_scratch.fill(0.0);
-            critic.net.backward(
-                &mut critic.cache,
-                &critic.grad_q,
-                &mut self.critic_scratch,
-                Some(&mut self.grad_sa),
-            );
+            // ∇_a Q_1 through the critic's input; the critic's parameters are not trained here.
+            critic.net.backward_input(&mut critic.cache, &critic.grad_q, &mut self.grad_sa);
             for i in 0..b {
                 self.grad_actor_out[i * d..(i + 1) * d]
                     .copy_from_slice(&self.grad_sa[i * (o + d) + o..(i + 1) * (o + d)]);
@@ -520,7 +526,7 @@ impl Td3 {
                 polyak_update(critic.target.params_mut(), critic.net.params(), tau);
             }
         }
-        UpdateStats { loss, actor_loss: self.last_actor_loss, mean_q, grad_norm }
+        UpdateStats { loss, actor_loss: self.last_actor_loss, mean_q, mean_q2, grad_norm }
     }
 
     fn save_state(&self, w: &mut dyn Write) -> std::io::Result<()> {
@@ -613,6 +619,17 @@ impl Agent for Td3 {
 
     fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
         self.explore(obs, action);
+    }
+
+    /// Restarts the Ornstein-Uhlenbeck process at 0 (SB3's `reset` of its action noise at
+    /// every episode start); Gaussian noise has no state.
+    fn on_episode_start(&mut self) {
+        self.noise_state.fill(0.0);
+    }
+
+    /// r⁺/(1 − γ): every critic estimates a plain discounted return.
+    fn q_bound(&self, reward_bound: f64) -> Option<f64> {
+        super::discounted_return_bound(reward_bound, self.config.gamma)
     }
 
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {

@@ -175,6 +175,10 @@ impl Env for PendulumV1 {
     fn dt(&self) -> f64 {
         Self::DT
     }
+    /// −(θ² + 0.1 θ̇² + 0.001 u²) ≤ 0, reached upright at rest with no torque.
+    fn reward_bound(&self) -> Option<f64> {
+        Some(0.0)
+    }
 }
 
 /// Gymnasium's `CartPole-v1`.
@@ -310,5 +314,9 @@ impl Env for CartPoleV1 {
     }
     fn dt(&self) -> f64 {
         Self::TAU
+    }
+    /// Every step pays 1.
+    fn reward_bound(&self) -> Option<f64> {
+        Some(1.0)
     }
 }

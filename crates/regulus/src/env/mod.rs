@@ -140,6 +140,12 @@ pub trait Env: Send {
     fn task(&self) -> Option<&Task> {
         None
     }
+    /// An upper bound r_max on the reward of any one step, when the env knows one (`None`:
+    /// unknown). The training loop compares mean Q estimates with the largest discounted
+    /// return it allows, r_max⁺/(1 − γ), to flag over-estimation (thesis Fig. 11).
+    fn reward_bound(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Checks a continuous action: right length and finite.

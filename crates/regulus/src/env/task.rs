@@ -291,4 +291,8 @@ impl Env for PlantEnv {
     fn task(&self) -> Option<&Task> {
         Some(&self.task)
     }
+    /// `offset − L(x, u)` with L ≥ 0 (non-negative weights): at most the offset.
+    fn reward_bound(&self) -> Option<f64> {
+        Some(self.task.offset)
+    }
 }

@@ -23,6 +23,7 @@ macro_rules! delegate {
     (@one max_episode_steps) => { fn max_episode_steps(&self) -> Option<usize> { self.inner.max_episode_steps() } };
     (@one plant) => { fn plant(&self) -> Option<&dyn Plant> { self.inner.plant() } };
     (@one task) => { fn task(&self) -> Option<&Task> { self.inner.task() } };
+    (@one reward_bound) => { fn reward_bound(&self) -> Option<f64> { self.inner.reward_bound() } };
 }
 
 /// Implements [`Env`] for a wrapper that keeps its own observation in `self.buffer`, filled
@@ -42,7 +43,8 @@ macro_rules! observation_wrapper {
                 dt,
                 max_episode_steps,
                 plant,
-                task
+                task,
+                reward_bound
             );
             fn observation(&self) -> &[f64] {
                 &self.buffer
@@ -97,7 +99,8 @@ impl Env for TimeLimit {
         applied_action,
         dt,
         plant,
-        task
+        task,
+        reward_bound
     );
     fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
         self.elapsed = 0;
@@ -158,6 +161,12 @@ impl Env for RewardTransform {
         step.reward = self.scale * (step.reward + self.offset);
         Ok(step)
     }
+    /// scale·(r_max + offset) for a positive scale; a negative one turns the upper bound
+    /// into a lower one, and no upper bound is known.
+    fn reward_bound(&self) -> Option<f64> {
+        let r = self.inner.reward_bound()?;
+        (self.scale > 0.0).then_some(self.scale * (r + self.offset))
+    }
 }
 
 /// A potential function Φ of the raw plant state.
@@ -210,6 +219,10 @@ impl Env for PotentialShaping {
         let shaped = reward + self.gamma * phi - self.last;
         self.last = phi;
         Ok(Step { obs: self.inner.observation(), reward: shaped, terminated, truncated, info })
+    }
+    /// Unknown: γΦ(s′) − Φ(s) is bounded only if Φ is, and an arbitrary potential need not be.
+    fn reward_bound(&self) -> Option<f64> {
+        None
     }
 }
 
@@ -274,7 +287,8 @@ impl Env for DiscretizeActions {
         dt,
         max_episode_steps,
         plant,
-        task
+        task,
+        reward_bound
     );
     fn action_space(&self) -> &Space {
         &self.space

@@ -15,11 +15,11 @@ pub enum NnError {
     },
 
     /// The file was written in a format version this build cannot read.
-    #[error("unsupported network file format version {found}: this build reads version {supported}; re-save the network with a build that reads it, or upgrade regulus")]
+    #[error("unsupported network file format version {found}: this build reads versions 1 to {supported}; re-save the network with a build that reads it, or upgrade regulus")]
     UnsupportedVersion {
         /// The version in the file.
         found: u32,
-        /// The version this build reads.
+        /// The newest version this build reads (it reads every version from 1 up).
         supported: u32,
     },
 

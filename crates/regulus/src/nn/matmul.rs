@@ -1,99 +1,382 @@
 //! The matrix products of the engine, all row-major f32.
 //!
-//! Batches go to `matrixmultiply`'s sgemm, which picks its AVX / FMA / AVX-512 kernel at run
-//! time. A single row (acting, batch 1) goes to plain loops instead, because sgemm packs both
-//! operands on every call and that copy costs more than the product itself at that size. The
-//! loops exist portably and with explicit AVX vectors, chosen at run time; both do the same
+//! Batches go to [`gemm`], a register-blocked kernel with 256-bit FMA chosen at run time
+//! (plain loops on processors without AVX2 + FMA). A single row (acting, batch 1) goes to
+//! the row loops further down instead, which need no transposed weight matrix; they exist
+//! portably and with explicit AVX vectors, chosen at run time, and both do the same
 //! operations in the same order (no fused multiply-add), so a result does not depend on
 //! which one ran.
 
-/// `C (m×n) = A (m×k) · Bᵀ + beta·C`, where `B` is stored `n×k` row-major.
+use super::Activation;
+
+/// What a product's result starts from.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Init<'a> {
+    /// `C = A·B`: C is only written.
+    Zero,
+    /// `C += A·B`.
+    Acc,
+    /// `C = A·B + 1·biasᵀ`: `bias` (length n) added to every row (a layer's forward).
+    Bias(&'a [f32]),
+}
+
+/// What happens to each result as it is stored, so that no second pass over C is needed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Epilogue<'a> {
+    /// Stored as computed.
+    None,
+    /// `max(v, 0)`: a ReLU layer's forward.
+    Relu,
+    /// `v ⊙ f'(z)`, with `f'` written in terms of the activation's output `a` (laid out like
+    /// C, row stride ldc): backpropagation through the activation of the layer below.
+    Grad(Activation, &'a [f32]),
+}
+
+/// `C (m×n) = init + A (m×k) · B (k×n)`, then the epilogue; element (i, j) of C lives at
+/// `c[i*ldc + j]`, A's element (i, p) at `a[i*rsa + p*csa]` (any layout: A is only read one
+/// element at a time and broadcast), and B's element (p, j) at `b[p*ldb + j]` (rows
+/// contiguous: B gives the vector lanes).
 ///
-/// This is a layer's forward pass `Y = X Wᵀ (+ bias already in Y)` with `W` stored `out×in`.
-pub(crate) fn gemm_a_bt(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], beta: f32, c: &mut [f32]) {
-    assert!(a.len() >= m * k && b.len() >= n * k && c.len() >= m * n, "gemm_a_bt: operand too short");
+/// Every element of C is one chain of multiply-adds over p = 0, 1, …, k − 1 in order (for
+/// n = 1, one fixed dot-product order), so its value depends neither on m nor on where the
+/// element falls in the blocking: a row gets the same bits in a batch of 8 as of 100. Unlike a general sgemm there is no
+/// packing and no buffer: the layers of RL for control are small enough (a 64×64 weight
+/// matrix is 16 KiB) that both operands stay in L1/L2, and `matrixmultiply`'s per-call
+/// packing and allocation were 30 % of a TD3 update at 2×64 (see BENCHMARKS.md).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn gemm(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    rsa: usize,
+    csa: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
     if m == 0 || n == 0 {
         return;
     }
-    // SAFETY: the assert above keeps every index sgemm touches inside the three slices:
-    // A is read at i*k + p, B at j*k + p, C written at i*n + j for i<m, p<k, j<n.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            k as isize,
-            1,
-            b.as_ptr(),
-            1,
-            k as isize,
-            beta,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
+    let c_end = (m - 1) * ldc + n;
+    assert!(c.len() >= c_end && ldc >= n, "gemm: C too short");
+    if k > 0 {
+        assert!(a.len() > (m - 1) * rsa + (k - 1) * csa, "gemm: A too short");
+        assert!(b.len() >= (k - 1) * ldb + n, "gemm: B too short");
+    }
+    if let Init::Bias(bias) = init {
+        assert!(bias.len() >= n, "gemm: bias too short");
+    }
+    if let Epilogue::Grad(_, act) = epilogue {
+        assert!(act.len() >= c_end, "gemm: activations too short");
+    }
+    #[cfg(target_arch = "x86_64")]
+    if has_fma() {
+        // SAFETY: the processor has AVX2 and FMA (checked just above); the asserts keep every
+        // index the kernel touches inside the slices: A at i*rsa + p*csa, B at p*ldb + j,
+        // C and the activations at i*ldc + j, the bias at j, for i<m, p<k, j<n (masked loads
+        // do not touch lanes ≥ n).
+        return unsafe { fma::gemm(m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue) };
+    }
+    gemm_portable(m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue)
+}
+
+/// [`gemm`] in plain loops, for processors without AVX2 and FMA (separate multiply and add,
+/// so its last bits differ from the FMA kernel's).
+#[allow(clippy::too_many_arguments)]
+fn gemm_portable(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    rsa: usize,
+    csa: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    const W: usize = 16;
+    for i in 0..m {
+        for j0 in (0..n).step_by(W) {
+            let w = (n - j0).min(W);
+            let row = &mut c[i * ldc + j0..i * ldc + j0 + w];
+            let mut acc = [0.0f32; W];
+            match init {
+                Init::Zero => {}
+                Init::Acc => acc[..w].copy_from_slice(row),
+                Init::Bias(bias) => acc[..w].copy_from_slice(&bias[j0..j0 + w]),
+            }
+            for p in 0..k {
+                let av = a[i * rsa + p * csa];
+                for (s, &bv) in acc[..w].iter_mut().zip(&b[p * ldb + j0..p * ldb + j0 + w]) {
+                    *s += av * bv;
+                }
+            }
+            for (jj, (dst, &v)) in row.iter_mut().zip(&acc[..w]).enumerate() {
+                *dst = apply_epilogue(epilogue, v, i * ldc + j0 + jj);
+            }
+        }
     }
 }
 
-/// `C (m×n) += Aᵀ · B`, where `A` is stored `k×m` and `B` is `k×n`, both row-major.
-///
-/// This is a layer's weight gradient `dW += δᵀ X`, summed over the `k` rows of a batch.
-pub(crate) fn gemm_at_b_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm_at_b_acc: operand too short");
-    if m == 0 || n == 0 {
-        return;
-    }
-    // SAFETY: A is read at p*m + i, B at p*n + j, C at i*n + j for i<m, p<k, j<n, all inside
-    // the slices by the assert above.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            1,
-            m as isize,
-            b.as_ptr(),
-            n as isize,
-            1,
-            1.0,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
+/// The epilogue of one element at index `idx` of C.
+#[inline(always)]
+fn apply_epilogue(epilogue: Epilogue<'_>, v: f32, idx: usize) -> f32 {
+    match epilogue {
+        Epilogue::None => v,
+        Epilogue::Relu => v.max(0.0),
+        Epilogue::Grad(act, a) => act.grad_one(a[idx], v),
     }
 }
 
-/// `C (m×n) = A (m×k) · B (k×n)`, all row-major; `C` need not be initialized.
-///
-/// This is a layer's input gradient `dX = δ W`.
-pub(crate) fn gemm_a_b(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
-    assert!(a.len() >= m * k && b.len() >= k * n && c.len() >= m * n, "gemm_a_b: operand too short");
-    if m == 0 || n == 0 {
-        return;
+/// `t (cols × rows) = sᵀ` for `s` (rows × cols), both row-major: a weight matrix `out × in`
+/// into the `in × out` layout whose rows give [`gemm`]'s vector lanes in a forward pass.
+pub(crate) fn transpose(s: &[f32], rows: usize, cols: usize, t: &mut [f32]) {
+    assert!(s.len() >= rows * cols && t.len() >= rows * cols, "transpose: operand too short");
+    #[cfg(target_arch = "x86_64")]
+    if has_avx() {
+        // SAFETY: AVX is present (checked just above); the assert keeps every index inside.
+        return unsafe { avx::transpose(s, rows, cols, t) };
     }
-    // SAFETY: A is read at i*k + p, B at p*n + j, C written at i*n + j, all inside the slices
-    // by the assert above; beta = 0 means C is only written.
-    unsafe {
-        matrixmultiply::sgemm(
-            m,
-            k,
-            n,
-            1.0,
-            a.as_ptr(),
-            k as isize,
-            1,
-            b.as_ptr(),
-            n as isize,
-            1,
-            0.0,
-            c.as_mut_ptr(),
-            n as isize,
-            1,
-        );
+    for (r, row) in s[..rows * cols].chunks_exact(cols).enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            t[c * rows + r] = v;
+        }
+    }
+}
+
+/// Whether the FMA kernel may run (two cached atomic loads).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn has_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// [`gemm`] with 256-bit FMA: register blocks of 6 rows × 16 columns (12 accumulators, two
+/// B vectors and a broadcast: 15 of the 16 registers), then 8 columns, then the last
+/// 1–7 columns through masked loads. B's rows are loaded once per p for all 6 rows, A's
+/// elements are broadcast once for both vectors.
+#[cfg(target_arch = "x86_64")]
+mod fma {
+    use std::arch::x86_64::*;
+
+    use super::{Activation, Epilogue, Init};
+
+    /// Rows of a register block.
+    const MR: usize = 6;
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn gemm(
+        m: usize,
+        n: usize,
+        k: usize,
+        a: &[f32],
+        rsa: usize,
+        csa: usize,
+        b: &[f32],
+        ldb: usize,
+        c: &mut [f32],
+        ldc: usize,
+        init: Init<'_>,
+        epilogue: Epilogue<'_>,
+    ) {
+        let s =
+            Shape { k, a: a.as_ptr(), rsa, csa, b: b.as_ptr(), ldb, c: c.as_mut_ptr(), ldc, init, epilogue };
+        if n == 1 && csa == 1 && (ldb == 1 || k <= 1) {
+            // One output column (a critic's or an actor's last layer): dot products along
+            // contiguous rows of A, where the broadcast kernel would use 1 lane in 8.
+            for i in 0..m {
+                s.dot_row(i);
+            }
+            return;
+        }
+        let mut j0 = 0;
+        while j0 + 16 <= n {
+            s.panel::<2, false>(m, j0, 8);
+            j0 += 16;
+        }
+        if j0 + 8 <= n {
+            s.panel::<1, false>(m, j0, 8);
+            j0 += 8;
+        }
+        if j0 < n {
+            s.panel::<1, true>(m, j0, n - j0);
+        }
+    }
+
+    /// The operands of one product, as raw pointers (bounds were checked by the caller).
+    struct Shape<'e> {
+        k: usize,
+        a: *const f32,
+        rsa: usize,
+        csa: usize,
+        b: *const f32,
+        ldb: usize,
+        c: *mut f32,
+        ldc: usize,
+        init: Init<'e>,
+        epilogue: Epilogue<'e>,
+    }
+
+    /// Lanes `0..valid` set, as a mask for `maskload`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn lane_mask(valid: usize) -> __m256i {
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        _mm256_cmpgt_epi32(_mm256_set1_epi32(valid as i32), lanes)
+    }
+
+    impl Shape<'_> {
+        /// Columns `j0..j0 + 8·(NV − 1) + valid` for every row, in blocks of [`MR`] rows.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        unsafe fn panel<const NV: usize, const MASKED: bool>(&self, m: usize, j0: usize, valid: usize) {
+            let mask = lane_mask(valid);
+            let mut i0 = 0;
+            while i0 + MR <= m {
+                self.block::<MR, NV, MASKED>(i0, j0, mask, valid);
+                i0 += MR;
+            }
+            match m - i0 {
+                1 => self.block::<1, NV, MASKED>(i0, j0, mask, valid),
+                2 => self.block::<2, NV, MASKED>(i0, j0, mask, valid),
+                3 => self.block::<3, NV, MASKED>(i0, j0, mask, valid),
+                4 => self.block::<4, NV, MASKED>(i0, j0, mask, valid),
+                5 => self.block::<5, NV, MASKED>(i0, j0, mask, valid),
+                _ => {}
+            }
+        }
+
+        /// Loads 8 floats at `p`, only the lanes in `mask` when `MASKED`.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        unsafe fn load<const MASKED: bool>(p: *const f32, mask: __m256i) -> __m256 {
+            if MASKED {
+                _mm256_maskload_ps(p, mask)
+            } else {
+                _mm256_loadu_ps(p)
+            }
+        }
+
+        /// One register block: rows `i0..i0 + R`, `NV` vectors of columns from `j0`.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        unsafe fn block<const R: usize, const NV: usize, const MASKED: bool>(
+            &self,
+            i0: usize,
+            j0: usize,
+            mask: __m256i,
+            valid: usize,
+        ) {
+            let mut acc = [[_mm256_setzero_ps(); NV]; R];
+            match self.init {
+                Init::Zero => {}
+                Init::Acc => {
+                    for (r, row) in acc.iter_mut().enumerate() {
+                        for (v, x) in row.iter_mut().enumerate() {
+                            *x = Self::load::<MASKED>(self.c.add((i0 + r) * self.ldc + j0 + 8 * v), mask);
+                        }
+                    }
+                }
+                Init::Bias(bias) => {
+                    for v in 0..NV {
+                        let bv = Self::load::<MASKED>(bias.as_ptr().add(j0 + 8 * v), mask);
+                        for row in acc.iter_mut() {
+                            row[v] = bv;
+                        }
+                    }
+                }
+            }
+            // Advanced with wrapping_add: after the last p they point past the operands.
+            let mut ap = self.a.add(i0 * self.rsa);
+            let mut bp = self.b.add(j0);
+            for _ in 0..self.k {
+                let mut bv = [_mm256_setzero_ps(); NV];
+                for (v, x) in bv.iter_mut().enumerate() {
+                    *x = Self::load::<MASKED>(bp.add(8 * v), mask);
+                }
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let av = _mm256_broadcast_ss(&*ap.add(r * self.rsa));
+                    for (x, &bvv) in row.iter_mut().zip(&bv) {
+                        *x = _mm256_fmadd_ps(av, bvv, *x);
+                    }
+                }
+                ap = ap.wrapping_add(self.csa);
+                bp = bp.wrapping_add(self.ldb);
+            }
+            for (r, row) in acc.iter().enumerate() {
+                for (v, &x) in row.iter().enumerate() {
+                    let at = (i0 + r) * self.ldc + j0 + 8 * v;
+                    let y = match self.epilogue {
+                        Epilogue::None => x,
+                        Epilogue::Relu => _mm256_max_ps(x, _mm256_setzero_ps()),
+                        Epilogue::Grad(act, a) => {
+                            let av = Self::load::<MASKED>(a.as_ptr().add(at), mask);
+                            grad(act, av, x)
+                        }
+                    };
+                    if MASKED {
+                        let mut tmp = [0.0f32; 8];
+                        _mm256_storeu_ps(tmp.as_mut_ptr(), y);
+                        // A masked store is microcoded on some processors; valid ≤ 7 copies.
+                        std::ptr::copy_nonoverlapping(tmp.as_ptr(), self.c.add(at), valid);
+                    } else {
+                        _mm256_storeu_ps(self.c.add(at), y);
+                    }
+                }
+            }
+        }
+
+        /// `C[i, 0] = init + Σ_p A[i, p] B[p, 0]` for one column, A's row and B's column
+        /// contiguous: two vectors of partial sums, reduced, then the tail in order.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        unsafe fn dot_row(&self, i: usize) {
+            let (a, b, k) = (self.a.add(i * self.rsa), self.b, self.k);
+            let mut lo = _mm256_setzero_ps();
+            let mut hi = _mm256_setzero_ps();
+            let full = k / 16 * 16;
+            let mut p = 0;
+            while p < full {
+                lo = _mm256_fmadd_ps(_mm256_loadu_ps(a.add(p)), _mm256_loadu_ps(b.add(p)), lo);
+                hi = _mm256_fmadd_ps(_mm256_loadu_ps(a.add(p + 8)), _mm256_loadu_ps(b.add(p + 8)), hi);
+                p += 16;
+            }
+            let s8 = _mm256_add_ps(lo, hi);
+            let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+            let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+            let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));
+            let mut sum = _mm_cvtss_f32(s1);
+            while p < k {
+                sum = (*a.add(p)).mul_add(*b.add(p), sum);
+                p += 1;
+            }
+            let at = i * self.ldc;
+            let v = match self.init {
+                Init::Zero => sum,
+                Init::Acc => *self.c.add(at) + sum,
+                Init::Bias(bias) => bias[0] + sum,
+            };
+            *self.c.add(at) = super::apply_epilogue(self.epilogue, v, at);
+        }
+    }
+
+    /// `d ⊙ f'(z)` from the activation's output `a`, in the scalar code's operations.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn grad(act: Activation, a: __m256, d: __m256) -> __m256 {
+        match act {
+            Activation::Relu => _mm256_and_ps(d, _mm256_cmp_ps::<_CMP_GT_OQ>(a, _mm256_setzero_ps())),
+            Activation::Tanh => _mm256_mul_ps(d, _mm256_sub_ps(_mm256_set1_ps(1.0), _mm256_mul_ps(a, a))),
+            Activation::Identity => d,
+        }
     }
 }
 
@@ -185,17 +468,20 @@ pub(crate) fn vecmat(dz: &[f32], w: &[f32], dx: &mut [f32]) {
     }
 }
 
-/// `db += Σ_rows dz`, where `dz` is `rows × db.len()` row-major.
+/// `db += Σ_rows dz`, where `dz` is `rows × db.len()` row-major (rows ≥ 1).
+///
+/// A product with a one-element A of stride 0 (a row of ones): the sums stay in registers
+/// across the rows, where a loop of vector additions into `db` waited on its own stores.
+/// Multiplying by 1 is exact, so each sum is the plain sum in row order.
 pub(crate) fn col_sum_acc(dz: &[f32], db: &mut [f32]) {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx() {
-        // SAFETY: the processor has AVX, checked just above.
-        return unsafe { avx::col_sum_acc(dz, db) };
-    }
-    for row in dz.chunks_exact(db.len()) {
-        axpy(1.0, row, db);
-    }
+    let n = db.len();
+    let rows = dz.len() / n;
+    gemm(1, n, rows, &[1.0], 0, 0, dz, n, db, n, Init::Acc, Epilogue::None);
 }
+
+/// Lanes of one 256-bit vector of f32: products with fewer output columns than this fill a
+/// vector only partly.
+pub(crate) const VECTOR: usize = 8;
 
 /// The same loops with explicit 256-bit vectors. Without a `target-cpu` flag the compiler
 /// vectorizes the portable loops to 128 bits only, even inside `#[target_feature]`
@@ -281,10 +567,60 @@ mod avx {
         }
     }
 
+    /// [`super::transpose`] in 8×8 tiles of register shuffles (unpack, shuffle, lane
+    /// permute), the edges element by element. A scalar loop spent 15 % of a TD3 update's
+    /// instructions here at 2×64.
     #[target_feature(enable = "avx")]
-    pub(super) unsafe fn col_sum_acc(dz: &[f32], db: &mut [f32]) {
-        for row in dz.chunks_exact(db.len()) {
-            axpy(1.0, row, db);
+    pub(super) unsafe fn transpose(s: &[f32], rows: usize, cols: usize, t: &mut [f32]) {
+        let (sp, tp) = (s.as_ptr(), t.as_mut_ptr());
+        let (r8, c8) = (rows / 8 * 8, cols / 8 * 8);
+        for r0 in (0..r8).step_by(8) {
+            for c0 in (0..c8).step_by(8) {
+                // SAFETY (loads and stores): r0 + 7 < rows and c0 + 7 < cols.
+                macro_rules! ld {
+                    ($i:expr) => {
+                        _mm256_loadu_ps(sp.add((r0 + $i) * cols + c0))
+                    };
+                }
+                let (a0, a1, a2, a3) = (ld!(0), ld!(1), ld!(2), ld!(3));
+                let (a4, a5, a6, a7) = (ld!(4), ld!(5), ld!(6), ld!(7));
+                let (u0, u1) = (_mm256_unpacklo_ps(a0, a1), _mm256_unpackhi_ps(a0, a1));
+                let (u2, u3) = (_mm256_unpacklo_ps(a2, a3), _mm256_unpackhi_ps(a2, a3));
+                let (u4, u5) = (_mm256_unpacklo_ps(a4, a5), _mm256_unpackhi_ps(a4, a5));
+                let (u6, u7) = (_mm256_unpacklo_ps(a6, a7), _mm256_unpackhi_ps(a6, a7));
+                let v0 = _mm256_shuffle_ps::<0x44>(u0, u2);
+                let v1 = _mm256_shuffle_ps::<0xEE>(u0, u2);
+                let v2 = _mm256_shuffle_ps::<0x44>(u1, u3);
+                let v3 = _mm256_shuffle_ps::<0xEE>(u1, u3);
+                let v4 = _mm256_shuffle_ps::<0x44>(u4, u6);
+                let v5 = _mm256_shuffle_ps::<0xEE>(u4, u6);
+                let v6 = _mm256_shuffle_ps::<0x44>(u5, u7);
+                let v7 = _mm256_shuffle_ps::<0xEE>(u5, u7);
+                macro_rules! st {
+                    ($i:expr, $v:expr) => {
+                        _mm256_storeu_ps(tp.add((c0 + $i) * rows + r0), $v)
+                    };
+                }
+                st!(0, _mm256_permute2f128_ps::<0x20>(v0, v4));
+                st!(1, _mm256_permute2f128_ps::<0x20>(v1, v5));
+                st!(2, _mm256_permute2f128_ps::<0x20>(v2, v6));
+                st!(3, _mm256_permute2f128_ps::<0x20>(v3, v7));
+                st!(4, _mm256_permute2f128_ps::<0x31>(v0, v4));
+                st!(5, _mm256_permute2f128_ps::<0x31>(v1, v5));
+                st!(6, _mm256_permute2f128_ps::<0x31>(v2, v6));
+                st!(7, _mm256_permute2f128_ps::<0x31>(v3, v7));
+            }
+        }
+        // The right edge (columns c8..) of the tiled rows, then the bottom rows.
+        for r in 0..r8 {
+            for c in c8..cols {
+                *tp.add(c * rows + r) = *sp.add(r * cols + c);
+            }
+        }
+        for r in r8..rows {
+            for c in 0..cols {
+                *tp.add(c * rows + r) = *sp.add(r * cols + c);
+            }
         }
     }
 }
@@ -292,6 +628,12 @@ mod avx {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn w_t(w: &[f32], rows: usize, cols: usize) -> Vec<f32> {
+        let mut t = vec![0.0; rows * cols];
+        transpose(w, rows, cols, &mut t);
+        t
+    }
 
     fn naive(
         m: usize,
@@ -309,33 +651,107 @@ mod tests {
         c
     }
 
-    fn close(x: &[f32], y: &[f32]) {
+    fn close(x: &[f32], y: &[f32], what: &str) {
+        assert_eq!(x.len(), y.len(), "{what}");
         for (a, b) in x.iter().zip(y) {
-            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+            assert!((a - b).abs() < 1e-4 * (1.0 + b.abs()), "{what}: {a} vs {b}");
+        }
+    }
+
+    /// Every path of the kernel: register blocks of 1–6 rows, 16, 8 and 1–7 columns, one
+    /// column (the dot-product path), k = 0, strided A, every init and epilogue — against
+    /// naive loops, on the FMA kernel and the portable one.
+    #[test]
+    fn gemm_matches_naive_loops_on_every_shape() {
+        let shapes = [
+            (1, 1, 1),
+            (5, 7, 3),
+            (6, 16, 4),
+            (13, 40, 9),
+            (100, 64, 64),
+            (7, 1, 33),
+            (3, 5, 0),
+            (64, 4, 100),
+        ];
+        for &(m, n, k) in &shapes {
+            // A stored transposed (rsa = 1, csa = m + 1) half the time: the weight gradient.
+            for strided in [false, true] {
+                let (rsa, csa) = if strided { (1, m + 1) } else { (k + 2, 1) };
+                let a_len = (m.max(1) - 1) * rsa + k.max(1) * csa + 1;
+                let a: Vec<f32> = (0..a_len).map(|i| (i as f32 * 0.37).sin()).collect();
+                // One column with contiguous B takes the dot-product path.
+                let ldb = if n == 1 { 1 } else { n + 3 };
+                let b: Vec<f32> = (0..k.max(1) * ldb).map(|i| (i as f32 * 0.11).cos()).collect();
+                let ldc = n + 1;
+                let c0: Vec<f32> = (0..m * ldc).map(|i| (i as f32 * 0.05).sin()).collect();
+                let bias: Vec<f32> = (0..n).map(|j| j as f32 * 0.1 - 0.3).collect();
+                let act: Vec<f32> = (0..m * ldc).map(|i| (i as f32 * 0.71).sin()).collect();
+                let prod = naive(m, k, n, |i, p| a[i * rsa + p * csa], |p, j| b[p * ldb + j]);
+                let inits = [Init::Zero, Init::Acc, Init::Bias(&bias)];
+                let epilogues = [
+                    Epilogue::None,
+                    Epilogue::Relu,
+                    Epilogue::Grad(Activation::Relu, &act),
+                    Epilogue::Grad(Activation::Tanh, &act),
+                ];
+                for init in inits {
+                    for epilogue in epilogues {
+                        let mut want = c0.clone();
+                        for i in 0..m {
+                            for j in 0..n {
+                                let start = match init {
+                                    Init::Zero => 0.0,
+                                    Init::Acc => c0[i * ldc + j],
+                                    Init::Bias(bias) => bias[j],
+                                };
+                                want[i * ldc + j] =
+                                    apply_epilogue(epilogue, start + prod[i * n + j], i * ldc + j);
+                            }
+                        }
+                        let mut fast = c0.clone();
+                        gemm(m, n, k, &a, rsa, csa, &b, ldb, &mut fast, ldc, init, epilogue);
+                        let mut slow = c0.clone();
+                        gemm_portable(m, n, k, &a, rsa, csa, &b, ldb, &mut slow, ldc, init, epilogue);
+                        let what = format!("m {m} n {n} k {k} strided {strided} {init:?} {epilogue:?}");
+                        close(&fast, &want, &what);
+                        close(&slow, &want, &what);
+                        // Padding columns between rows are never written.
+                        for i in 0..m {
+                            assert_eq!(fast[i * ldc + n].to_bits(), c0[i * ldc + n].to_bits(), "{what}");
+                        }
+                    }
+                }
+            }
         }
     }
 
     #[test]
-    fn products_match_naive_loops() {
-        let (m, k, n) = (5, 7, 3);
-        let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
-        let bt: Vec<f32> = (0..n * k).map(|i| (i as f32 * 0.11).cos()).collect();
-        let mut c = vec![0.0; m * n];
-        gemm_a_bt(m, k, n, &a, &bt, 0.0, &mut c);
-        close(&c, &naive(m, k, n, |i, p| a[i * k + p], |p, j| bt[j * k + p]));
+    fn a_row_gets_the_same_bits_in_any_batch() {
+        let (k, n) = (64, 37);
+        let x: Vec<f32> = (0..100 * k).map(|i| (i as f32 * 0.37).sin()).collect();
+        let w: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.13).cos()).collect();
+        let mut big = vec![0.0; 100 * n];
+        gemm(100, n, k, &x, k, 1, &w, n, &mut big, n, Init::Zero, Epilogue::None);
+        for m in [1, 8, 13] {
+            let mut small = vec![0.0; m * n];
+            gemm(m, n, k, &x[(100 - m) * k..], k, 1, &w, n, &mut small, n, Init::Zero, Epilogue::None);
+            let tail: Vec<u32> = big[(100 - m) * n..].iter().map(|v| v.to_bits()).collect();
+            assert_eq!(small.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), tail, "m = {m}");
+        }
+    }
 
-        // Aᵀ B with A stored k×m.
-        let at: Vec<f32> = (0..k * m).map(|i| (i as f32 * 0.23).sin()).collect();
-        let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.53).cos()).collect();
-        let mut c = vec![1.0; m * n];
-        gemm_at_b_acc(m, k, n, &at, &b, &mut c);
-        let want: Vec<f32> =
-            naive(m, k, n, |i, p| at[p * m + i], |p, j| b[p * n + j]).iter().map(|v| v + 1.0).collect();
-        close(&c, &want);
-
-        let mut c = vec![f32::NAN; m * n];
-        gemm_a_b(m, k, n, &a, &b, &mut c);
-        close(&c, &naive(m, k, n, |i, p| a[i * k + p], |p, j| b[p * n + j]));
+    #[test]
+    fn transpose_swaps_rows_and_columns() {
+        for (rows, cols) in [(1, 1), (3, 64), (64, 64), (9, 17), (64, 4), (16, 24), (300, 400)] {
+            let s: Vec<f32> = (0..rows * cols).map(|i| i as f32).collect();
+            let mut t = vec![0.0; rows * cols];
+            transpose(&s, rows, cols, &mut t);
+            for r in 0..rows {
+                for c in 0..cols {
+                    assert_eq!(t[c * rows + r], s[r * cols + c]);
+                }
+            }
+        }
     }
 
     #[test]
@@ -361,23 +777,23 @@ mod tests {
         let bias = vec![0.5; n];
         let mut y = vec![0.0; n];
         matvec(&w, &x, &bias, &mut y);
-        let mut want = bias.clone();
-        gemm_a_bt(1, k, n, &x, &w, 1.0, &mut want);
-        close(&y, &want);
+        let mut want = vec![0.0; n];
+        gemm(1, n, k, &x, k, 1, &w_t(&w, n, k), n, &mut want, n, Init::Bias(&bias), Epilogue::None);
+        close(&y, &want, "matvec");
 
         let dz: Vec<f32> = (0..n).map(|i| i as f32 - 2.0).collect();
         let mut dx = vec![f32::NAN; k];
         vecmat(&dz, &w, &mut dx);
         let mut want = vec![0.0; k];
-        gemm_a_b(1, n, k, &dz, &w, &mut want);
-        close(&dx, &want);
+        gemm(1, k, n, &dz, n, 1, &w, k, &mut want, k, Init::Zero, Epilogue::None);
+        close(&dx, &want, "vecmat");
 
         let mut dw = vec![0.0; n * k];
         let mut db = vec![0.0; n];
         outer_acc(&dz, &x, &mut dw, &mut db);
         let mut want = vec![0.0; n * k];
-        gemm_at_b_acc(n, 1, k, &dz, &x, &mut want);
-        close(&dw, &want);
-        close(&db, &dz);
+        gemm(n, k, 1, &dz, 1, n, &x, k, &mut want, k, Init::Acc, Epilogue::None);
+        close(&dw, &want, "outer_acc");
+        close(&db, &dz, "outer_acc bias");
     }
 }

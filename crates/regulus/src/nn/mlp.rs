@@ -1,10 +1,12 @@
-//! The multilayer perceptron: `Linear → activation → … → Linear → output activation`, its
-//! forward pass with the activations cached for the backward pass, and the hand-derived
-//! backward pass that accumulates parameter gradients and optionally dL/dinput.
+//! The multilayer perceptron: `Linear → [LayerNorm] → activation → … → Linear → output
+//! activation`, its forward pass with the activations cached for the backward pass, and the
+//! hand-derived backward pass that accumulates parameter gradients and optionally dL/dinput.
 //!
 //! Parameters live in one flat `Vec<f32>`, layer after layer, each as its weight matrix
-//! (`out × in`, row-major — PyTorch's `nn.Linear.weight` layout) followed by its bias (`out`).
-//! One flat vector makes Adam, clipping and Polyak averaging single loops over the network.
+//! (`out × in`, row-major — PyTorch's `nn.Linear.weight` layout) followed by its bias (`out`)
+//! and, for a hidden layer of a spec with `layer_norm`, the normalization's gain then bias
+//! (`out` each; see [`super::norm`]). One flat vector makes Adam, clipping and Polyak
+//! averaging single loops over the network.
 
 use std::cell::RefCell;
 use std::fmt;
@@ -12,13 +14,15 @@ use std::fmt;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::matmul;
+use super::matmul::{self, Epilogue, Init};
+use super::norm;
 use super::NnError;
 
-/// Batches smaller than this go through the per-row loops instead of sgemm, which packs both
-/// operands on every call. Measured with `benches/nn.rs` (2×64 and 2×256 actors): the loops
-/// cost batch × (one row), sgemm about the same at batch 4 and 8, and they cross near 8.
-const SMALL_BATCH: usize = 8;
+/// Batches smaller than this (a single row: acting) go through the row loops, which read W
+/// as stored; the batched kernel first transposes W (in·out moves). Measured with
+/// `benches/nn.rs` (2×64 and 2×256 actors): from batch 2 up the kernel is faster (1.70 against
+/// 1.99 µs at 2×64, batch 2; 31.5 against 37.2 µs at 2×256, batch 4).
+const SMALL_BATCH: usize = 2;
 
 /// The nonlinearity after a layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -53,6 +57,23 @@ impl Activation {
         }
     }
 
+    /// `d · f'(z)` for one element, from the activation's output `a = f(z)`; the same
+    /// operations as [`Activation::backward`].
+    #[inline(always)]
+    pub(crate) fn grad_one(self, a: f32, d: f32) -> f32 {
+        match self {
+            Activation::Relu => {
+                if a > 0.0 {
+                    d
+                } else {
+                    0.0
+                }
+            }
+            Activation::Tanh => d * (1.0 - a * a),
+            Activation::Identity => d,
+        }
+    }
+
     /// The code of the activation in the binary file format.
     pub(crate) fn code(self) -> u8 {
         match self {
@@ -76,7 +97,7 @@ impl Activation {
 /// The shape of a network: `input → hidden[0] → … → hidden[n-1] → output`.
 ///
 /// In a TOML preset: `{ input = 3, hidden = [64, 64], output = 1, activation = "relu",
-/// output_activation = "identity" }`.
+/// output_activation = "identity" }` (`layer_norm = true` adds layer normalization).
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Eq)]
 #[serde(deny_unknown_fields)]
 pub struct MlpSpec {
@@ -90,6 +111,10 @@ pub struct MlpSpec {
     pub activation: Activation,
     /// Activation after the output layer (`Tanh` for a deterministic actor, usually `Identity`).
     pub output_activation: Activation,
+    /// Layer normalization with learnable gain and bias after every hidden layer's linear
+    /// map, before its activation (default false; the output layer is never normalized).
+    #[serde(default)]
+    pub layer_norm: bool,
 }
 
 /// Refuses widths whose parameter count would not fit in memory: a larger number is either a
@@ -120,9 +145,16 @@ impl MlpSpec {
     }
 
     fn checked_num_params(&self) -> Option<usize> {
-        self.widths()
+        let linear = self
+            .widths()
             .windows(2)
-            .try_fold(0usize, |acc, w| acc.checked_add(w[1].checked_mul(w[0])?.checked_add(w[1])?))
+            .try_fold(0usize, |acc, w| acc.checked_add(w[1].checked_mul(w[0])?.checked_add(w[1])?))?;
+        let norms = if self.layer_norm {
+            self.hidden.iter().try_fold(0usize, |acc, &h| acc.checked_add(h))?
+        } else {
+            0
+        };
+        linear.checked_add(norms.checked_mul(2)?)
     }
 
     /// `[input, hidden…, output]`.
@@ -146,6 +178,9 @@ pub struct LayerInfo {
     pub weight_offset: usize,
     /// Offset of the bias (`output` values) in [`Mlp::params`]; always right after the weights.
     pub bias_offset: usize,
+    /// Offset of the layer normalization's gain (`output` values, then as many for its
+    /// bias) right after the bias, for a hidden layer of a spec with `layer_norm`.
+    pub norm_offset: Option<usize>,
     /// The activation applied after this layer.
     pub activation: Activation,
 }
@@ -157,14 +192,17 @@ fn layout(spec: &MlpSpec) -> Vec<LayerInfo> {
     (0..n_layers)
         .map(|l| {
             let (input, output) = (widths[l], widths[l + 1]);
+            let hidden = l + 1 < n_layers;
+            let normed = spec.layer_norm && hidden;
             let info = LayerInfo {
                 input,
                 output,
                 weight_offset: offset,
                 bias_offset: offset + input * output,
-                activation: if l + 1 == n_layers { spec.output_activation } else { spec.activation },
+                norm_offset: normed.then_some(offset + input * output + output),
+                activation: if hidden { spec.activation } else { spec.output_activation },
             };
-            offset += input * output + output;
+            offset += input * output + output + if normed { 2 * output } else { 0 };
             info
         })
         .collect()
@@ -190,13 +228,16 @@ impl fmt::Debug for Mlp {
 thread_local! {
     /// Ping-pong buffers for [`Mlp::predict`], so that acting allocates nothing after the
     /// first call on a thread and `Mlp` stays `Sync` (shareable by parallel evaluations).
-    static PREDICT_SCRATCH: RefCell<(Vec<f32>, Vec<f32>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+    /// The third holds a transposed weight matrix for batched products.
+    static PREDICT_SCRATCH: RefCell<(Vec<f32>, Vec<f32>, Vec<f32>)> =
+        const { RefCell::new((Vec::new(), Vec::new(), Vec::new())) };
 }
 
 impl Mlp {
     /// A network with PyTorch's default `nn.Linear` initialization: every weight and bias of
     /// a layer drawn from `U(-1/√fan_in, 1/√fan_in)`, layer by layer, weights (row-major)
-    /// before biases. The same RNG state gives bit-identical parameters.
+    /// before biases; layer normalizations start at gain 1 and bias 0 (`nn.LayerNorm`'s, with
+    /// no draws). The same RNG state gives bit-identical parameters.
     ///
     /// # Panics
     /// If the spec is invalid (see [`MlpSpec::validate`]).
@@ -210,6 +251,9 @@ impl Mlp {
             let bound = 1.0 / (l.input as f32).sqrt();
             for p in &mut params[l.weight_offset..l.bias_offset + l.output] {
                 *p = rng.random_range(-bound..bound);
+            }
+            if let Some(at) = l.norm_offset {
+                params[at..at + l.output].fill(1.0);
             }
         }
         Self { spec, layers, params }
@@ -265,12 +309,15 @@ impl Mlp {
     pub fn forward<'c>(&self, input: &[f32], batch: usize, cache: &'c mut Cache) -> &'c [f32] {
         assert_eq!(input.len(), batch * self.spec.input, "Mlp::forward: input length is not batch × input");
         cache.prepare(&self.layers, batch);
-        cache.acts[0][..input.len()].copy_from_slice(input);
+        let Cache { acts, wt, zhat, rstd, .. } = cache;
+        acts[0][..input.len()].copy_from_slice(input);
         for (l, layer) in self.layers.iter().enumerate() {
-            let (before, after) = cache.acts.split_at_mut(l + 1);
+            let (before, after) = acts.split_at_mut(l + 1);
             let x = &before[l][..batch * layer.input];
             let y = &mut after[0][..batch * layer.output];
-            self.layer_forward(layer, x, batch, y);
+            let keep =
+                layer.norm_offset.map(|_| (&mut zhat[l][..batch * layer.output], &mut rstd[l][..batch]));
+            self.layer_forward(layer, x, batch, y, wt, keep);
         }
         &cache.acts[self.layers.len()][..batch * self.spec.output]
     }
@@ -285,48 +332,87 @@ impl Mlp {
         assert_eq!(input.len(), batch * self.spec.input, "Mlp::predict: input length is not batch × input");
         assert_eq!(out.len(), batch * self.spec.output, "Mlp::predict: output length is not batch × output");
         let n = self.layers.len();
-        if n == 1 {
-            self.layer_forward(&self.layers[0], input, batch, out);
-            return;
-        }
         PREDICT_SCRATCH.with(|cell| {
             let mut guard = cell.borrow_mut();
-            let (a, b) = &mut *guard;
+            let (a, b, wt) = &mut *guard;
             let widest = self.spec.hidden.iter().copied().max().unwrap_or(0) * batch;
             if a.len() < widest {
                 a.resize(widest, 0.0);
                 b.resize(widest, 0.0);
             }
+            let largest = self.layers.iter().map(|l| l.input * l.output).max().unwrap_or(0);
+            if batch >= SMALL_BATCH && wt.len() < largest {
+                wt.resize(largest, 0.0);
+            }
+            if n == 1 {
+                self.layer_forward(&self.layers[0], input, batch, out, wt, None);
+                return;
+            }
             let (mut cur, mut next) = (a, b);
             for (l, layer) in self.layers.iter().enumerate() {
                 let y_len = batch * layer.output;
                 if l == 0 {
-                    self.layer_forward(layer, input, batch, &mut cur[..y_len]);
+                    self.layer_forward(layer, input, batch, &mut cur[..y_len], wt, None);
                 } else if l + 1 == n {
-                    self.layer_forward(layer, &cur[..batch * layer.input], batch, out);
+                    self.layer_forward(layer, &cur[..batch * layer.input], batch, out, wt, None);
                 } else {
-                    self.layer_forward(layer, &cur[..batch * layer.input], batch, &mut next[..y_len]);
+                    self.layer_forward(
+                        layer,
+                        &cur[..batch * layer.input],
+                        batch,
+                        &mut next[..y_len],
+                        wt,
+                        None,
+                    );
                     std::mem::swap(&mut cur, &mut next);
                 }
             }
         });
     }
 
-    /// `y = f(x Wᵀ + b)` for one layer.
-    fn layer_forward(&self, layer: &LayerInfo, x: &[f32], batch: usize, y: &mut [f32]) {
+    /// `y = f(x Wᵀ + b)`, or `y = f(LN(x Wᵀ + b))` for a normalized layer, for one layer;
+    /// `wt` is scratch for `Wᵀ` (at least in × out when `batch ≥ SMALL_BATCH`), `keep`
+    /// where a normalized layer leaves ẑ and 1/σ for the backward pass.
+    fn layer_forward(
+        &self,
+        layer: &LayerInfo,
+        x: &[f32],
+        batch: usize,
+        y: &mut [f32],
+        wt: &mut [f32],
+        keep: Option<(&mut [f32], &mut [f32])>,
+    ) {
+        let (input, output) = (layer.input, layer.output);
         let w = &self.params[layer.weight_offset..layer.bias_offset];
-        let b = &self.params[layer.bias_offset..layer.bias_offset + layer.output];
-        if batch < SMALL_BATCH {
-            for (xr, yr) in x.chunks_exact(layer.input).zip(y.chunks_exact_mut(layer.output)) {
+        let b = &self.params[layer.bias_offset..layer.bias_offset + output];
+        let fused = if batch < SMALL_BATCH {
+            for (xr, yr) in x.chunks_exact(input).zip(y.chunks_exact_mut(output)) {
                 matmul::matvec(w, xr, b, yr);
             }
+            false
         } else {
-            for yr in y.chunks_exact_mut(layer.output) {
-                yr.copy_from_slice(b);
-            }
-            matmul::gemm_a_bt(batch, layer.input, layer.output, x, w, 1.0, y);
+            // The kernel's vector lanes run along B's rows, so it takes Wᵀ (in × out); one
+            // output is a single column, which W already is. Transposing costs in·out moves
+            // against batch·in·out multiply-adds.
+            let (wb, ldb) = if output == 1 {
+                (w, 1)
+            } else {
+                matmul::transpose(w, output, input, wt);
+                (&wt[..input * output], output)
+            };
+            // ReLU goes into the kernel's stores unless a normalization comes between.
+            let relu = layer.activation == Activation::Relu && layer.norm_offset.is_none();
+            let epilogue = if relu { Epilogue::Relu } else { Epilogue::None };
+            matmul::gemm(batch, output, input, x, input, 1, wb, ldb, y, output, Init::Bias(b), epilogue);
+            relu
+        };
+        if let Some(at) = layer.norm_offset {
+            let (gain, bias) = self.params[at..at + 2 * output].split_at(output);
+            norm::forward(y, output, gain, bias, keep);
         }
-        layer.activation.apply(y);
+        if !fused {
+            layer.activation.apply(y);
+        }
     }
 
     /// Backpropagates `grad_output` = dL/doutput (`batch × output`) through the last
@@ -347,6 +433,28 @@ impl Mlp {
         grads: &mut [f32],
         grad_input: Option<&mut [f32]>,
     ) {
+        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
+        self.backprop(cache, grad_output, Some(grads), grad_input);
+    }
+
+    /// Like [`Mlp::backward`], but only **writes** dL/dinput (`batch × input`) into
+    /// `grad_input` and computes no parameter gradient: how an actor's loss reaches the
+    /// actor through a critic whose own parameters it does not train (a third fewer
+    /// multiply-adds than [`Mlp::backward`] into a discarded buffer).
+    ///
+    /// # Panics
+    /// If a buffer has the wrong length or the cache was made for another spec.
+    pub fn backward_input(&self, cache: &mut Cache, grad_output: &[f32], grad_input: &mut [f32]) {
+        self.backprop(cache, grad_output, None, Some(grad_input));
+    }
+
+    fn backprop(
+        &self,
+        cache: &mut Cache,
+        grad_output: &[f32],
+        mut grads: Option<&mut [f32]>,
+        mut grad_input: Option<&mut [f32]>,
+    ) {
         let batch = cache.batch;
         assert!(cache.matches(&self.layers), "Mlp::backward: the cache was made for another network shape");
         assert_eq!(
@@ -354,11 +462,10 @@ impl Mlp {
             batch * self.spec.output,
             "Mlp::backward: grad_output is not batch × output"
         );
-        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
         if let Some(gi) = &grad_input {
             assert_eq!(gi.len(), batch * self.spec.input, "Mlp::backward: grad_input is not batch × input");
         }
-        let Cache { acts, delta, delta_next, .. } = cache;
+        let Cache { acts, delta, delta_next, wt, zhat, rstd, .. } = cache;
         let n = self.layers.len();
 
         // δ_L = dL/dy ⊙ f'(z_L)
@@ -366,42 +473,102 @@ impl Mlp {
         dz.copy_from_slice(grad_output);
         self.layers[n - 1].activation.backward(&acts[n][..grad_output.len()], dz);
 
-        let mut grad_input = grad_input;
         for l in (0..n).rev() {
             let layer = &self.layers[l];
-            let dz = &delta[..batch * layer.output];
-            let x = &acts[l][..batch * layer.input];
-            let (gw, gb) = grads[layer.weight_offset..layer.bias_offset + layer.output]
-                .split_at_mut(layer.input * layer.output);
+            let (input, output) = (layer.input, layer.output);
+            let dz = &delta[..batch * output];
+            let x = &acts[l][..batch * input];
             let w = &self.params[layer.weight_offset..layer.bias_offset];
 
             // dW += δᵀ X, db += Σ_batch δ
-            if batch < SMALL_BATCH {
-                for (dzr, xr) in dz.chunks_exact(layer.output).zip(x.chunks_exact(layer.input)) {
-                    matmul::outer_acc(dzr, xr, gw, gb);
+            if let Some(grads) = grads.as_deref_mut() {
+                let (gw, gb) =
+                    grads[layer.weight_offset..layer.bias_offset + output].split_at_mut(input * output);
+                if batch < SMALL_BATCH {
+                    for (dzr, xr) in dz.chunks_exact(output).zip(x.chunks_exact(input)) {
+                        matmul::outer_acc(dzr, xr, gw, gb);
+                    }
+                } else if input < matmul::VECTOR && output >= matmul::VECTOR {
+                    // Few inputs (a first layer reading 3–4 observations) would fill `input`
+                    // of a vector's lanes; dWᵀ = Xᵀ δ puts the outputs in the lanes instead
+                    // (half the multiply-adds at 4 inputs), then its transpose is added.
+                    let t = &mut wt[..input * output];
+                    matmul::gemm(
+                        input,
+                        output,
+                        batch,
+                        x,
+                        1,
+                        input,
+                        dz,
+                        output,
+                        t,
+                        output,
+                        Init::Zero,
+                        Epilogue::None,
+                    );
+                    for (j, row) in gw.chunks_exact_mut(input).enumerate() {
+                        for (p, g) in row.iter_mut().enumerate() {
+                            *g += t[p * output + j];
+                        }
+                    }
+                    matmul::col_sum_acc(dz, gb);
+                } else {
+                    // δᵀ is read in place (element (j, i) at i·out + j): A is only broadcast.
+                    matmul::gemm(
+                        output,
+                        input,
+                        batch,
+                        dz,
+                        1,
+                        output,
+                        x,
+                        input,
+                        gw,
+                        input,
+                        Init::Acc,
+                        Epilogue::None,
+                    );
+                    matmul::col_sum_acc(dz, gb);
                 }
-            } else {
-                matmul::gemm_at_b_acc(layer.output, batch, layer.input, dz, x, gw);
-                matmul::col_sum_acc(dz, gb);
             }
 
             // dX = δ W, then through the previous layer's activation: δ_{l-1} = dX ⊙ f'(z_{l-1}).
             let dx: &mut [f32] = if l > 0 {
-                &mut delta_next[..batch * layer.input]
+                &mut delta_next[..batch * input]
             } else if let Some(gi) = grad_input.as_deref_mut() {
                 gi
             } else {
                 break;
             };
             if batch < SMALL_BATCH {
-                for (dzr, dxr) in dz.chunks_exact(layer.output).zip(dx.chunks_exact_mut(layer.input)) {
+                for (dzr, dxr) in dz.chunks_exact(output).zip(dx.chunks_exact_mut(input)) {
                     matmul::vecmat(dzr, w, dxr);
                 }
+                if l > 0 {
+                    self.layers[l - 1].activation.backward(x, dx);
+                }
             } else {
-                matmul::gemm_a_b(batch, layer.output, layer.input, dz, w, dx);
+                // The activation derivative is applied as the product is stored.
+                let epilogue =
+                    if l > 0 { Epilogue::Grad(self.layers[l - 1].activation, x) } else { Epilogue::None };
+                matmul::gemm(batch, input, output, dz, output, 1, w, input, dx, input, Init::Zero, epilogue);
             }
             if l > 0 {
-                self.layers[l - 1].activation.backward(x, dx);
+                // Through the layer below's normalization: dL/dy → dL/dz, and its gain and bias.
+                let below = &self.layers[l - 1];
+                if let Some(at) = below.norm_offset {
+                    let gain = &self.params[at..at + input];
+                    let param_grads = grads.as_deref_mut().map(|g| g[at..at + 2 * input].split_at_mut(input));
+                    norm::backward(
+                        dx,
+                        input,
+                        gain,
+                        &zhat[l - 1][..batch * input],
+                        &rstd[l - 1][..batch],
+                        param_grads,
+                    );
+                }
                 std::mem::swap(delta, delta_next);
             }
         }
@@ -424,6 +591,14 @@ pub struct Cache {
     /// δ of the layer being backpropagated, and the one being formed for the layer below.
     delta: Vec<f32>,
     delta_next: Vec<f32>,
+    /// Scratch for one layer's transposed weight matrix in a batched forward pass.
+    wt: Vec<f32>,
+    /// Whether the spec normalizes its hidden layers.
+    layer_norm: bool,
+    /// Per layer, ẑ (`batch × width`) and 1/√(σ² + ε) (`batch`) of its normalization; empty
+    /// for layers without one.
+    zhat: Vec<Vec<f32>>,
+    rstd: Vec<Vec<f32>>,
 }
 
 impl Cache {
@@ -436,8 +611,15 @@ impl Cache {
             acts: Vec::new(),
             delta: Vec::new(),
             delta_next: Vec::new(),
+            wt: Vec::new(),
+            layer_norm: spec.layer_norm,
+            zhat: Vec::new(),
+            rstd: Vec::new(),
         };
         cache.acts = cache.widths.iter().map(|_| Vec::new()).collect();
+        let layers = cache.widths.len() - 1;
+        cache.zhat = (0..layers).map(|_| Vec::new()).collect();
+        cache.rstd = (0..layers).map(|_| Vec::new()).collect();
         cache.grow(max_batch);
         cache
     }
@@ -462,6 +644,7 @@ impl Cache {
         self.widths.len() == layers.len() + 1
             && self.widths[0] == layers[0].input
             && layers.iter().zip(&self.widths[1..]).all(|(l, &w)| l.output == w)
+            && layers.iter().enumerate().all(|(i, l)| l.norm_offset.is_some() == self.normed(i))
     }
 
     fn grow(&mut self, batch: usize) {
@@ -475,6 +658,20 @@ impl Cache {
         let widest = self.widths.iter().copied().max().unwrap_or(0);
         self.delta.resize(self.capacity * widest, 0.0);
         self.delta_next.resize(self.capacity * widest, 0.0);
+        let largest = self.widths.windows(2).map(|w| w[0] * w[1]).max().unwrap_or(0);
+        self.wt.resize(largest, 0.0);
+        let layers = self.widths.len() - 1;
+        for l in 0..layers {
+            if self.normed(l) {
+                self.zhat[l].resize(self.capacity * self.widths[l + 1], 0.0);
+                self.rstd[l].resize(self.capacity, 0.0);
+            }
+        }
+    }
+
+    /// Whether layer `l` is normalized (a hidden layer of a `layer_norm` spec).
+    fn normed(&self, l: usize) -> bool {
+        self.layer_norm && l + 2 < self.widths.len()
     }
 
     fn prepare(&mut self, layers: &[LayerInfo], batch: usize) {

@@ -1,14 +1,16 @@
-//! The neural-network engine: a native f32 multilayer perceptron with a hand-derived backward
-//! pass, Adam, gradient clipping, Polyak averaging, policy/value heads, losses and a
-//! versioned file format. It is the only code in regulus that knows how a network is
+//! The neural-network engine: a native f32 multilayer perceptron (optionally with layer
+//! normalization after every hidden layer) with a hand-derived backward pass, Adam, gradient
+//! clipping, Polyak averaging, policy/value heads, losses and a versioned file format. It is the only code in regulus that knows how a network is
 //! computed; agents use three calls — [`Mlp::forward`], [`Mlp::backward`], [`Adam::step`].
 //!
 //! RL for control trains small networks, where per-call overhead decides the speed, so the
 //! engine keeps every parameter of a network in one flat `Vec<f32>` and allocates nothing in
-//! forward or backward once its [`Cache`] is sized. Matrix products go to `matrixmultiply`
-//! (run-time dispatch to AVX / FMA / AVX-512, so one binary runs everywhere); a single row,
-//! as when acting, goes to plain loops. No threads are started: the same seed gives the same
-//! bits on the same machine.
+//! forward or backward once its [`Cache`] is sized. Batched matrix products go to the
+//! engine's own register-blocked kernel with 256-bit FMA, chosen at run time (plain loops on
+//! processors without AVX2 + FMA, so one binary runs everywhere), which packs nothing and
+//! fuses bias, ReLU and the activation derivative into its stores; a single row, as when
+//! acting, goes to row loops. No threads are started: the same seed gives the same bits on
+//! the same machine.
 //!
 //! ```
 //! use rand::SeedableRng;
@@ -20,6 +22,7 @@
 //!     output: 1,
 //!     activation: Activation::Relu,
 //!     output_activation: Activation::Identity,
+//!     layer_norm: false,
 //! };
 //! let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
 //! let mut net = Mlp::new(spec.clone(), &mut rng);
@@ -45,6 +48,7 @@ mod heads;
 mod loss;
 mod matmul;
 mod mlp;
+mod norm;
 mod serialize;
 mod update;
 

@@ -4,11 +4,11 @@
 //! | offset | field | type |
 //! |---|---|---|
 //! | 0 | magic `RGLS-NN\0` | 8 bytes |
-//! | 8 | format version (= 1) | u32 |
+//! | 8 | format version (1, or 2 for a network with layer normalization) | u32 |
 //! | 12 | flags (bit 0: Adam state follows the parameters) | u32 |
 //! | 16 | input width | u32 |
 //! | 20 | output width | u32 |
-//! | 24 | hidden activation, output activation (0 ReLU, 1 tanh, 2 identity), 2 zero bytes | 4 × u8 |
+//! | 24 | hidden activation, output activation (0 ReLU, 1 tanh, 2 identity), layer normalization (version 2: 0 or 1; version 1: 0), a zero byte | 4 × u8 |
 //! | 28 | number of hidden layers `h` | u32 |
 //! | 32 | hidden widths | `h` × u32 |
 //! | | number of parameters `n` | u64 |
@@ -17,6 +17,12 @@
 //! | | if Adam: step count | u64 |
 //! | | if Adam: first moment `m`, then second moment `v` | 2`n` × f32 |
 //! | | FNV-1a 64 checksum of every byte before it | u64 |
+//!
+//! Version 2 only adds the layer-normalization byte (whose parameters are part of
+//! [`Mlp::params`]). A network without layer normalization is still written as version 1,
+//! byte for byte as before, so builds that read only version 1 keep reading it; this build
+//! reads both, and an older build refuses a version-2 file with
+//! [`NnError::UnsupportedVersion`].
 //!
 //! Reading never panics on a bad file: a wrong magic, an unknown version, a file cut short
 //! (the error says how many bytes were expected and found), a parameter count that does not
@@ -31,8 +37,9 @@ use super::{Activation, Adam, AdamConfig, Mlp, MlpSpec, NnError};
 
 /// The first 8 bytes of every network file.
 pub const MAGIC: [u8; 8] = *b"RGLS-NN\0";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version this build writes and reads (it reads every version from 1;
+/// see the module docs for what each holds).
+pub const FORMAT_VERSION: u32 = 2;
 
 const FLAG_ADAM: u32 = 1;
 /// More hidden layers than this is taken for a corrupted header, not a network.
@@ -92,11 +99,13 @@ pub fn save_to(w: &mut impl Write, mlp: &Mlp, adam: Option<&Adam>) -> Result<(),
     };
     let mut out = HashWriter { inner: w, hash: FNV_OFFSET };
     out.put(&MAGIC)?;
-    out.put(&FORMAT_VERSION.to_le_bytes())?;
+    // The oldest version that holds the network, so older builds read what they can.
+    let version: u32 = if spec.layer_norm { 2 } else { 1 };
+    out.put(&version.to_le_bytes())?;
     out.put(&(if adam.is_some() { FLAG_ADAM } else { 0 }).to_le_bytes())?;
     out.put(&width(spec.input)?.to_le_bytes())?;
     out.put(&width(spec.output)?.to_le_bytes())?;
-    out.put(&[spec.activation.code(), spec.output_activation.code(), 0, 0])?;
+    out.put(&[spec.activation.code(), spec.output_activation.code(), spec.layer_norm as u8, 0])?;
     out.put(&width(spec.hidden.len())?.to_le_bytes())?;
     for &h in &spec.hidden {
         out.put(&width(h)?.to_le_bytes())?;
@@ -198,7 +207,7 @@ pub fn load_from(r: &mut impl Read) -> Result<(Mlp, Option<Adam>), NnError> {
         return Err(NnError::NotNetworkFile { found: magic });
     }
     let version = rd.u32()?;
-    if version != FORMAT_VERSION {
+    if !(1..=FORMAT_VERSION).contains(&version) {
         return Err(NnError::UnsupportedVersion { found: version, supported: FORMAT_VERSION });
     }
     let flags = rd.u32()?;
@@ -210,6 +219,15 @@ pub fn load_from(r: &mut impl Read) -> Result<(Mlp, Option<Adam>), NnError> {
     let output = rd.u32()? as usize;
     let mut codes = [0u8; 4];
     rd.take(&mut codes)?;
+    let layer_norm = match (version, codes[2]) {
+        (_, 0) => false,
+        (2.., 1) => true,
+        (v, c) => {
+            return Err(NnError::Corrupt(format!(
+                "layer-normalization byte {c} in a version-{v} file (version 1: 0; version 2: 0 or 1)"
+            )))
+        }
+    };
     let n_hidden = rd.u32()?;
     if n_hidden > MAX_HIDDEN_LAYERS {
         return Err(NnError::Corrupt(format!(
@@ -223,6 +241,7 @@ pub fn load_from(r: &mut impl Read) -> Result<(Mlp, Option<Adam>), NnError> {
         output,
         activation: activation(codes[0], "hidden")?,
         output_activation: activation(codes[1], "output")?,
+        layer_norm,
     };
     spec.validate()?;
     let n = spec.num_params();

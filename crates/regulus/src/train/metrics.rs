@@ -1,9 +1,10 @@
-//! The run directory's metric logs: `episodes.csv`, `updates.csv`, `evaluations.csv`.
+//! The run directory's metric logs: `episodes.csv`, `updates.csv`, `evaluations.csv`, and
+//! `warnings.csv` (diagnostics the loop raised, each once per run).
 //!
 //! On resume, rows after the checkpoint's step are dropped first, so a resumed run's logs
 //! read as if it had never stopped.
 
-use super::{io_err, TrainError};
+use super::{io_err, QOverestimate, TrainError};
 use crate::agent::UpdateStats;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Write};
@@ -35,10 +36,13 @@ pub struct UpdateRecord {
     pub loss: f64,
     /// Actor loss.
     pub actor_loss: f64,
-    /// Mean Q of the sampled batches.
+    /// Mean Q of the sampled batches (critic 1's with two critics).
     pub mean_q: f64,
     /// Gradient norm before clipping.
     pub grad_norm: f64,
+    /// Mean Q of the sampled batches under the second critic (TD3, SAC); `NaN` in the
+    /// `mean_q2` column of `updates.csv` otherwise (every cell stays a number).
+    pub mean_q2: Option<f64>,
 }
 
 impl UpdateRecord {
@@ -54,6 +58,7 @@ impl UpdateRecord {
             actor_loss: sum(|r| r.actor_loss),
             mean_q: sum(|r| r.mean_q),
             grad_norm: sum(|r| r.grad_norm),
+            mean_q2: window.iter().map(|r| r.mean_q2).sum::<Option<f64>>().map(|s| s / n),
         }
     }
 }
@@ -67,6 +72,7 @@ impl From<UpdateStats> for UpdateRecord {
             actor_loss: s.actor_loss,
             mean_q: s.mean_q,
             grad_norm: s.grad_norm,
+            mean_q2: s.mean_q2,
         }
     }
 }
@@ -82,16 +88,20 @@ pub struct EvalRecord {
     pub std_return: f64,
 }
 
-/// The three CSV logs of a run.
+/// The CSV logs of a run.
 pub struct MetricsLog {
     episodes: BufWriter<File>,
     updates: BufWriter<File>,
     evaluations: BufWriter<File>,
+    warnings: BufWriter<File>,
 }
 
 const EPISODES: (&str, &str) = ("episodes.csv", "step,episode,return,length,terminated");
-const UPDATES: (&str, &str) = ("updates.csv", "step,updates,loss,actor_loss,mean_q,grad_norm");
+// New columns go last, so readers by position keep working; rows of a run resumed from before
+// a column existed are padded with NaN, so that every cell still parses as a number.
+const UPDATES: (&str, &str) = ("updates.csv", "step,updates,loss,actor_loss,mean_q,grad_norm,mean_q2");
 const EVALUATIONS: (&str, &str) = ("evaluations.csv", "step,mean_return,std_return");
+const WARNINGS: (&str, &str) = ("warnings.csv", "step,updates,warning,critic,mean_q,bound");
 
 impl MetricsLog {
     /// Opens the logs in `dir`, keeping rows up to `resume_step` (0 for a new run).
@@ -105,7 +115,8 @@ impl MetricsLog {
                     let line = line.map_err(io_err(format!("reading {}", path.display())))?;
                     let step: u64 = line.split(',').next().and_then(|s| s.parse().ok()).unwrap_or(u64::MAX);
                     if step <= resume_step {
-                        kept.push(line);
+                        let missing = header.matches(',').count().saturating_sub(line.matches(',').count());
+                        kept.push(line + &",NaN".repeat(missing));
                     }
                 }
             }
@@ -117,7 +128,12 @@ impl MetricsLog {
                 .map_err(io_err(format!("opening {}", path.display())))?;
             Ok(BufWriter::new(file))
         };
-        Ok(Self { episodes: open(EPISODES)?, updates: open(UPDATES)?, evaluations: open(EVALUATIONS)? })
+        Ok(Self {
+            episodes: open(EPISODES)?,
+            updates: open(UPDATES)?,
+            evaluations: open(EVALUATIONS)?,
+            warnings: open(WARNINGS)?,
+        })
     }
 
     /// Appends an episode row.
@@ -128,9 +144,10 @@ impl MetricsLog {
 
     /// Appends an update row.
     pub fn update(&mut self, r: &UpdateRecord) -> Result<(), TrainError> {
+        let q2 = r.mean_q2.unwrap_or(f64::NAN);
         writeln!(
             self.updates,
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{q2}",
             r.step, r.updates, r.loss, r.actor_loss, r.mean_q, r.grad_norm
         )
         .map_err(io_err("writing updates.csv"))
@@ -142,10 +159,21 @@ impl MetricsLog {
             .map_err(io_err("writing evaluations.csv"))
     }
 
-    /// Flushes all three files.
+    /// Appends the over-estimation warning (`mean_q_above_bound`).
+    pub fn q_overestimate(&mut self, w: &QOverestimate) -> Result<(), TrainError> {
+        writeln!(
+            self.warnings,
+            "{},{},mean_q_above_bound,{},{},{}",
+            w.step, w.updates, w.critic, w.mean_q, w.bound
+        )
+        .map_err(io_err("writing warnings.csv"))
+    }
+
+    /// Flushes all files.
     pub fn flush(&mut self) -> Result<(), TrainError> {
         self.episodes.flush().map_err(io_err("writing episodes.csv"))?;
         self.updates.flush().map_err(io_err("writing updates.csv"))?;
-        self.evaluations.flush().map_err(io_err("writing evaluations.csv"))
+        self.evaluations.flush().map_err(io_err("writing evaluations.csv"))?;
+        self.warnings.flush().map_err(io_err("writing warnings.csv"))
     }
 }

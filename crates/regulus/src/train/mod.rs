@@ -2,6 +2,8 @@
 //! a stop criterion and checkpoints that resume bit-exactly.
 //!
 //! The loop, per environment step (SB3's `OffPolicyAlgorithm` order):
+//! 0. at every env reset, tell the agent a new episode starts ([`Agent::on_episode_start`]:
+//!    DDPG's and TD3's Ornstein-Uhlenbeck noise restarts from 0, as in SB3);
 //! 1. act: uniformly at random during the first `learning_starts` steps, then the agent's
 //!    exploring action;
 //! 2. step the env and store (o, a, r, o′, terminated) — truncation is *not* terminal, so
@@ -9,6 +11,14 @@
 //! 3. every `train_freq` steps after warm-up, run `gradient_steps` updates;
 //! 4. every `eval_every` steps, run `eval_episodes` deterministic episodes on a separate env;
 //!    stop when their mean return reaches `stop_return` (the thesis stops there, §3.2).
+//!
+//! Over-estimation check (thesis Fig. 11): when the env knows a reward bound r_max
+//! ([`Env::reward_bound`]) and the agent a Q bound for it ([`Agent::q_bound`], r⁺/(1 − γ)),
+//! every window of `log_updates_every` updates — the rows of `updates.csv` — compares the
+//! mean Q of each critic with that bound. No true Q value exceeds it, so a window above it is
+//! over-estimation, not noise; the first such window is recorded once per run
+//! ([`QOverestimate`]: `warnings.csv`, [`Progress::q_overestimate`],
+//! [`TrainSummary::q_overestimate`], and the checkpoint, so a resumed run does not repeat it).
 //!
 //! Every episode starts from a reset seeded by the loop's own generator, so the env's internal
 //! generator never needs saving; checkpoints are taken at episode boundaries and hold the
@@ -129,6 +139,32 @@ pub(crate) fn io_err(context: impl Into<String>) -> impl FnOnce(std::io::Error) 
     move |source| TrainError::Io { context, source }
 }
 
+/// The first window of updates whose mean Q, under one critic, exceeded the largest
+/// discounted return the env's rewards allow.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QOverestimate {
+    /// Env step of the window's last update.
+    pub step: u64,
+    /// Updates so far.
+    pub updates: u64,
+    /// Which critic: 1, or 2 for the second critic of TD3 and SAC.
+    pub critic: usize,
+    /// The window's mean Q under that critic.
+    pub mean_q: f64,
+    /// The bound it exceeded ([`Agent::q_bound`] of the env's [`Env::reward_bound`]).
+    pub bound: f64,
+}
+
+impl std::fmt::Display for QOverestimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "mean Q of critic {} reached {:.4} at step {} (update {}), above {:.4}, the largest discounted return the rewards allow: the critic over-estimates",
+            self.critic, self.mean_q, self.step, self.updates, self.bound
+        )
+    }
+}
+
 /// What the loop reports to its caller (for a progress bar) after each episode; the caller
 /// answers `ControlFlow::Break(())` to stop the run at this episode boundary.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -143,6 +179,9 @@ pub struct Progress {
     pub last_return: f64,
     /// Mean return of the last evaluation.
     pub last_eval: Option<f64>,
+    /// The run's over-estimation warning, from the window that raised it on (`None` before,
+    /// and for runs where no bound is known or none was exceeded).
+    pub q_overestimate: Option<QOverestimate>,
 }
 
 /// Counters and generator of the loop, saved in checkpoints.
@@ -160,6 +199,9 @@ pub struct LoopState {
     pub last_eval: Option<f64>,
     /// Whether the stop criterion was met.
     pub stopped: bool,
+    /// The over-estimation warning, once raised (absent from older checkpoints).
+    #[serde(default)]
+    pub q_overestimate: Option<QOverestimate>,
 }
 
 impl LoopState {
@@ -172,6 +214,7 @@ impl LoopState {
             rng: Pcg64Mcg::seed_from_u64(seed),
             last_eval: None,
             stopped: false,
+            q_overestimate: None,
         }
     }
 }
@@ -191,6 +234,8 @@ pub struct TrainSummary {
     pub interrupted: bool,
     /// Wall-clock seconds of this call.
     pub seconds: f64,
+    /// The run's over-estimation warning, if one was raised (in this call or before a resume).
+    pub q_overestimate: Option<QOverestimate>,
 }
 
 /// Mean and standard deviation of `episodes` deterministic episodes of `policy`, each from a
@@ -280,6 +325,7 @@ pub fn train(
     let mut action_f32 = vec![0.0f32; act_dim];
     let (obs, _) = env.reset(Some(state.rng.random()), &ResetOptions::default())?;
     let mut obs: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
+    agent.on_episode_start();
     let mut next_obs = obs.clone();
     let (mut episode_return, mut episode_len) = (0.0, 0u64);
     let mut since_checkpoint = 0u64;
@@ -287,6 +333,7 @@ pub fn train(
     let mut last_eval_step = state.step - state.step % config.eval_every.max(1);
     let mut stopped = state.stopped;
     let mut interrupted = false;
+    let reward_bound = env.reward_bound();
     while state.step < config.total_steps && !stopped {
         // 1. Act.
         if state.step < config.learning_starts {
@@ -322,9 +369,7 @@ pub fn train(
                     ..UpdateRecord::from(stats)
                 });
                 if pending.len() as u64 >= config.log_updates_every {
-                    if let Some(log) = log.as_mut() {
-                        log.update(&UpdateRecord::mean(&pending))?;
-                    }
+                    close_window(&pending, agent, reward_bound, state, log.as_mut())?;
                     pending.clear();
                 }
             }
@@ -363,6 +408,7 @@ pub fn train(
                 episodes: state.episodes,
                 last_return: episode_return,
                 last_eval: state.last_eval,
+                q_overestimate: state.q_overestimate,
             });
             if flow.is_break() {
                 // Interrupted: the final checkpoint below is taken at this episode boundary,
@@ -384,12 +430,13 @@ pub fn train(
             for (d, s) in obs.iter_mut().zip(o) {
                 *d = *s as f32;
             }
+            agent.on_episode_start();
         }
     }
+    if !pending.is_empty() {
+        close_window(&pending, agent, reward_bound, state, log.as_mut())?;
+    }
     if let Some(log) = log.as_mut() {
-        if !pending.is_empty() {
-            log.update(&UpdateRecord::mean(&pending))?;
-        }
         log.flush()?;
     }
     if let Some(dir) = run {
@@ -404,7 +451,41 @@ pub fn train(
         stopped_early: stopped,
         interrupted,
         seconds: started.elapsed().as_secs_f64(),
+        q_overestimate: state.q_overestimate,
     })
+}
+
+/// Logs the mean of a window of updates and, until a warning has been raised, checks each
+/// critic's mean Q against the agent's bound for the env's reward bound.
+fn close_window(
+    window: &[UpdateRecord],
+    agent: &dyn Agent,
+    reward_bound: Option<f64>,
+    state: &mut LoopState,
+    log: Option<&mut MetricsLog>,
+) -> Result<(), TrainError> {
+    let row = UpdateRecord::mean(window);
+    let mut log = log;
+    if let Some(log) = log.as_deref_mut() {
+        log.update(&row)?;
+    }
+    if state.q_overestimate.is_some() {
+        return Ok(());
+    }
+    let Some(bound) = reward_bound.and_then(|r| agent.q_bound(r)) else {
+        return Ok(());
+    };
+    let over = [(1, Some(row.mean_q)), (2, row.mean_q2)]
+        .into_iter()
+        .find_map(|(critic, q)| q.filter(|&q| q > bound).map(|q| (critic, q)));
+    if let Some((critic, mean_q)) = over {
+        let warning = QOverestimate { step: row.step, updates: row.updates, critic, mean_q, bound };
+        state.q_overestimate = Some(warning);
+        if let Some(log) = log {
+            log.q_overestimate(&warning)?;
+        }
+    }
+    Ok(())
 }
 
 /// Creates a run directory (it must not exist yet, or be empty), so no earlier run is lost.

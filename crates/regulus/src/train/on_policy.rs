@@ -242,6 +242,7 @@ pub fn train_ppo(
             episodes: state.episodes,
             last_return,
             last_eval: state.last_eval,
+            q_overestimate: state.q_overestimate,
         });
         if flow.is_break() {
             interrupted = true;
@@ -280,5 +281,6 @@ pub fn train_ppo(
         stopped_early: stopped,
         interrupted,
         seconds: started.elapsed().as_secs_f64(),
+        q_overestimate: state.q_overestimate,
     })
 }

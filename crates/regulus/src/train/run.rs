@@ -2,7 +2,7 @@
 //! directory, resuming, and loading a trained policy back.
 //!
 //! A run directory holds `config.toml` (the full resolved config), `checkpoint.bin`, and the
-//! metric logs `episodes.csv`, `updates.csv`, `evaluations.csv`.
+//! metric logs `episodes.csv`, `updates.csv`, `evaluations.csv` and `warnings.csv`.
 
 use super::checkpoint;
 use super::{

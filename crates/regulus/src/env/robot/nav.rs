@@ -727,4 +727,17 @@ impl Env for RobotNav {
     fn dt(&self) -> f64 {
         self.config.dt
     }
+    /// The largest of the three kinds of step, with s the top speed, D the arena's diagonal
+    /// (no distance to the goal exceeds it) and k = `progress_scale`: running,
+    /// k·(d − γ_s·d′) ≤ k·(s·Δt + (1 − γ_s)·D); arriving, k·d + bonus with
+    /// d < goal_radius + s·Δt; colliding, k·D − penalty; each less the time cost.
+    fn reward_bound(&self) -> Option<f64> {
+        let (task, plant) = (&self.config.task, &self.config.plant);
+        let reach = plant.max_linear.abs().max(plant.min_linear.abs()) * self.config.dt;
+        let (k, diagonal) = (task.progress_scale, self.arena.diagonal());
+        let running = k * (reach + (1.0 - task.shaping_gamma) * diagonal);
+        let arriving = k * (task.goal_radius + reach) + task.arrival_bonus;
+        let colliding = k * diagonal - task.collision_penalty;
+        Some(running.max(arriving).max(colliding) - task.time_cost)
+    }
 }
