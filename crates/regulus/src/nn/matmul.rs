@@ -39,10 +39,12 @@ pub(crate) enum Epilogue<'a> {
 ///
 /// Every element of C is one chain of multiply-adds over p = 0, 1, …, k − 1 in order (for
 /// n = 1, one fixed dot-product order), so its value depends neither on m nor on where the
-/// element falls in the blocking: a row gets the same bits in a batch of 8 as of 100. Unlike a general sgemm there is no
-/// packing and no buffer: the layers of RL for control are small enough (a 64×64 weight
-/// matrix is 16 KiB) that both operands stay in L1/L2, and `matrixmultiply`'s per-call
-/// packing and allocation were 30 % of a TD3 update at 2×64 (see BENCHMARKS.md).
+/// element falls in the blocking: a row gets the same bits in a batch of 8 as of 100.
+///
+/// Unlike a general sgemm there is no packing and no buffer: the layers of RL for control are
+/// small enough (a 64×64 weight matrix is 16 KiB) that both operands stay in L1/L2, and
+/// `matrixmultiply`'s per-call packing and edge kernels were 29 % of a TD3 update's
+/// instructions at 2×64 (see BENCHMARKS.md, "TD3 against the RLtools bar").
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn gemm(
     m: usize,

@@ -1,7 +1,8 @@
 //! The neural-network engine: a native f32 multilayer perceptron (optionally with layer
 //! normalization after every hidden layer) with a hand-derived backward pass, Adam, gradient
-//! clipping, Polyak averaging, policy/value heads, losses and a versioned file format. It is the only code in regulus that knows how a network is
-//! computed; agents use three calls — [`Mlp::forward`], [`Mlp::backward`], [`Adam::step`].
+//! clipping, Polyak averaging, policy/value heads, losses and a versioned file format. It is
+//! the only code in regulus that knows how a network is computed; agents use three calls —
+//! [`Mlp::forward`], [`Mlp::backward`], [`Adam::step`].
 //!
 //! RL for control trains small networks, where per-call overhead decides the speed, so the
 //! engine keeps every parameter of a network in one flat `Vec<f32>` and allocates nothing in
