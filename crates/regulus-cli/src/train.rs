@@ -2,8 +2,7 @@
 
 use crate::plot;
 use anyhow::{bail, Context, Result};
-use regulus::agent::rollout;
-use regulus::env::ResetOptions;
+use regulus::agent::{run_episodes, EpisodeResults};
 use regulus::train::overrides::resolve_config;
 use regulus::train::run::{self, TrainConfig};
 use regulus::train::{mean_std, Progress};
@@ -170,17 +169,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     }
     let run::TrainedRun { mut policy, mut env, config } = run::load_policy(&args.run)?;
     // Episode k starts from the reset seeded seed + k, as in the training loop's evaluations.
-    let mut returns = Vec::with_capacity(args.episodes);
-    let mut successes = Vec::new();
-    for k in 0..args.episodes as u64 {
-        let seed = Some(args.seed.wrapping_add(k));
-        let episode = rollout(env.as_mut(), policy.as_mut(), usize::MAX, seed, &ResetOptions::default())?;
-        returns.push(episode.total_reward());
-        successes.extend(episode.is_success());
-    }
+    let EpisodeResults { returns, success_rate } =
+        run_episodes(env.as_mut(), policy.as_mut(), args.episodes, args.seed)?;
     let (mean, std) = mean_std(&returns);
-    let success_rate = (!successes.is_empty())
-        .then(|| successes.iter().filter(|s| **s).count() as f64 / successes.len() as f64);
     if args.json {
         let mut v = json!({ "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std, "returns": returns });
         if let Some(rate) = success_rate {

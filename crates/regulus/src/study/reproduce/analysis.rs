@@ -5,7 +5,7 @@ use super::plan::{
     job_name, Budget, BALANCE_AGENTS, BALANCE_ENVS, COMPARISON_AGENTS, COMPARISON_ENVS, SWINGUP_ENVS,
 };
 use crate::control::lqr::{Design, LqrPolicy};
-use crate::env::{make, Env, ResetOptions};
+use crate::env::{make, Env};
 use crate::mdp::graph::GraphMdp;
 use crate::study::dp_vs_dqn::{self, DpVsDqn, DpVsDqnConfig};
 use crate::study::figure::{Curve, Figure, Panel};
@@ -131,14 +131,13 @@ fn q_trace(runs: &Path, env_id: &str, agent: &str) -> Result<QTrace, StudyError>
     let dir = runs.join(job_name(env_id, agent, 0));
     let config = read_config(&dir)?;
     let gamma = match agent {
-        "dqn" => config.dqn.map(|c| c.gamma),
-        "ddpg" | "ddpg-per" => config.ddpg.map(|c| c.gamma),
-        "td3" => config.td3.map(|c| c.gamma),
-        "sac" => config.sac.map(|c| c.gamma),
+        "dqn" => config.dqn.as_ref().map(|c| c.gamma),
+        "ddpg" | "ddpg-per" => config.ddpg.as_ref().map(|c| c.gamma),
+        "td3" => config.td3.as_ref().map(|c| c.gamma),
+        "sac" => config.sac.as_ref().map(|c| c.gamma),
         _ => None,
     };
-    // The quadratic-cost tasks pay offset − L ≤ offset per step.
-    let r_max = make(env_id)?.task().map(|t| t.offset);
+    let r_max = config.make_env()?.reward_bound();
     let q_bound = match (r_max, gamma) {
         (Some(r), Some(g)) if g < 1.0 => Some(r / (1.0 - g)),
         _ => None,
@@ -203,14 +202,9 @@ fn success_rate(
     policy: &mut dyn crate::agent::Policy,
     episodes: usize,
 ) -> Result<f64, StudyError> {
-    let mut arrived = 0;
-    for k in 0..episodes {
-        // Seeds apart from the training and evaluation resets: fresh start/goal pairs.
-        let seed = 1_000_000 + k as u64;
-        let t = crate::agent::rollout(env, policy, usize::MAX, Some(seed), &ResetOptions::default())?;
-        arrived += usize::from(t.is_success() == Some(true));
-    }
-    Ok(arrived as f64 / episodes.max(1) as f64)
+    // Seeds apart from the training and evaluation resets: fresh start/goal pairs.
+    let results = crate::agent::run_episodes(env, policy, episodes, 1_000_000)?;
+    Ok(results.success_rate.unwrap_or(0.0))
 }
 
 /// Learning curves, final returns and (on the robot) success rates of DDPG, DDPG-PER and TD3.
