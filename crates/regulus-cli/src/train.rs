@@ -157,7 +157,8 @@ pub struct EvalArgs {
     /// Seed of the first episode's reset (episode k uses seed + k).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Print JSON: {"mean_return", "std_return", "returns"}.
+    /// Print JSON: {"mean_return", "std_return", "returns", "lengths", "mean_length"}, and
+    /// "success_rate" on goal tasks.
     #[arg(long)]
     json: bool,
 }
@@ -169,11 +170,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     }
     let run::TrainedRun { mut policy, mut env, config } = run::load_policy(&args.run)?;
     // Episode k starts from the reset seeded seed + k, as in the training loop's evaluations.
-    let EpisodeResults { returns, success_rate } =
+    let EpisodeResults { returns, lengths, success_rate } =
         run_episodes(env.as_mut(), policy.as_mut(), args.episodes, args.seed)?;
     let (mean, std) = mean_std(&returns);
+    let mean_length = lengths.iter().sum::<usize>() as f64 / lengths.len() as f64;
     if args.json {
-        let mut v = json!({ "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std, "returns": returns });
+        let mut v = json!({
+            "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std,
+            "returns": returns, "lengths": lengths, "mean_length": mean_length,
+        });
         if let Some(rate) = success_rate {
             v["success_rate"] = json!(rate);
         }
@@ -182,7 +187,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         let success =
             success_rate.map(|r| format!(", goal reached in {:.0} %", 100.0 * r)).unwrap_or_default();
         println!(
-            "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes{success}",
+            "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes of {mean_length:.1} steps on average{success}",
             config.agent,
             config.env,
             returns.len()

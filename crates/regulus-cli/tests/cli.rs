@@ -177,7 +177,7 @@ fn reproduce_rejects_bad_flags_and_foreign_directories_before_training() {
 }
 
 #[test]
-fn eval_reports_the_success_rate_on_goal_tasks_only() {
+fn eval_reports_lengths_and_the_success_rate_on_goal_tasks_only() {
     let dir = temp_dir("eval-success");
     for (env, agent) in [("robot-nav", "td3"), ("pendulum-balance", "td3")] {
         let run = dir.join(env);
@@ -204,10 +204,18 @@ fn eval_reports_the_success_rate_on_goal_tasks_only() {
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         assert_eq!(v["returns"].as_array().unwrap().len(), 3);
+        let lengths: Vec<u64> =
+            v["lengths"].as_array().unwrap().iter().map(|l| l.as_u64().unwrap()).collect();
+        assert_eq!(lengths.len(), 3);
+        let mean_length = v["mean_length"].as_f64().unwrap();
+        assert!((mean_length - lengths.iter().sum::<u64>() as f64 / 3.0).abs() < 1e-9, "{v}");
         if env == "robot-nav" {
+            assert!(lengths.iter().all(|&l| (1..=500).contains(&l)), "{v}");
             let rate = v["success_rate"].as_f64().expect("robot-nav reports success_rate");
             assert!((0.0..=1.0).contains(&rate));
         } else {
+            // pendulum-balance never terminates: every episode runs its 100-step horizon.
+            assert_eq!(lengths, [100, 100, 100], "{v}");
             assert!(v.get("success_rate").is_none(), "{v}");
         }
     }

@@ -234,5 +234,36 @@ fn td3_agent(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, update, act, td3_like, td3_agent);
+/// Adam alone over the parameter counts of the nets that dominate the agents' updates, next
+/// to copying the same bytes (a parameter, gradient and both moments are read, three written):
+/// how far one step is from the memory traffic it cannot avoid.
+fn adam(c: &mut Criterion) {
+    let mut g = c.benchmark_group("adam");
+    g.measurement_time(Duration::from_secs(2)).warm_up_time(Duration::from_secs(1));
+    // 3-64-64-1 critic (RLtools' TD3), 4-256-256-2 (CartPole DQN), 4-400-300-1 (zoo TD3).
+    for n in [4_481, 67_586, 122_201] {
+        g.throughput(Throughput::Elements(n as u64));
+        let mut params = data(n, 4);
+        let grads = data(n, 5);
+        let mut opt = Adam::new(n, AdamConfig::default());
+        g.bench_function(BenchmarkId::new("step", n), |b| {
+            b.iter(|| opt.step(black_box(&mut params), &grads))
+        });
+        let src = data(4 * n, 6);
+        let mut dst = vec![0.0f32; 3 * n];
+        g.bench_function(BenchmarkId::new("copy_4r_3w", n), |b| {
+            b.iter(|| {
+                for (d, s) in dst.chunks_exact_mut(3).zip(src.chunks_exact(4)) {
+                    d[0] = s[0] + s[1];
+                    d[1] = s[2];
+                    d[2] = s[3];
+                }
+                black_box(&mut dst);
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, update, act, td3_like, td3_agent, adam);
 criterion_main!(benches);

@@ -178,6 +178,8 @@ impl Trajectory {
 pub struct EpisodeResults {
     /// The return of each episode.
     pub returns: Vec<f64>,
+    /// The length of each episode in steps (shorter than the horizon when it terminated).
+    pub lengths: Vec<usize>,
     /// The share of episodes that ended at the task's goal, for tasks with one.
     pub success_rate: Option<f64>,
 }
@@ -190,16 +192,18 @@ pub fn run_episodes(
     first_seed: u64,
 ) -> Result<EpisodeResults, EnvError> {
     let mut returns = Vec::with_capacity(episodes);
+    let mut lengths = Vec::with_capacity(episodes);
     let mut successes = Vec::new();
     for k in 0..episodes as u64 {
         let seed = Some(first_seed.wrapping_add(k));
         let episode = rollout(env, policy, usize::MAX, seed, &crate::env::ResetOptions::default())?;
         returns.push(episode.total_reward());
+        lengths.push(episode.steps.len());
         successes.extend(episode.is_success());
     }
     let success_rate = (!successes.is_empty())
         .then(|| successes.iter().filter(|s| **s).count() as f64 / successes.len() as f64);
-    Ok(EpisodeResults { returns, success_rate })
+    Ok(EpisodeResults { returns, lengths, success_rate })
 }
 
 /// Runs `policy` in `env` for at most `max_steps` steps or until the episode ends, from a
