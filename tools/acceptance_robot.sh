@@ -14,36 +14,29 @@
 #   OUT      where the run directories go (default: out/acceptance-robot; earlier runs there
 #            are removed)
 #   JOBS     runs at once (default: 2)
+#   TRAIN_FLAGS  extra flags for `regulus train` (e.g. "--steps 2000" to try the script out)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+source tools/lib/acceptance.sh
 SEEDS=("$@")
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(0 1 2)
 AGENTS=${AGENTS:-"td3 ddpg ddpg-per dqn"}
 OUT=${OUT:-out/acceptance-robot}
 JOBS=${JOBS:-2}
+TRAIN_FLAGS=${TRAIN_FLAGS:-}
 
-cargo build --release -q -p regulus-cli
-target=$(cargo metadata --format-version 1 --no-deps \
-    | python3 -c 'import json,sys; print(json.load(sys.stdin)["target_directory"])')
-bin="$target/release/regulus"
-echo "machine: $(lscpu | grep 'Model name' | sed 's/Model name: *//'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+build_regulus
+print_machine
 rm -rf "$OUT"
 mkdir -p "$OUT"
 
-one() {
-    local agent=$1 seed=$2 env=robot-nav
-    [ "$agent" = dqn ] && env=robot-nav-discrete
-    local dir="$OUT/$env.$agent.s$seed"
-    local start=$SECONDS
-    "$bin" train --env "$env" --agent "$agent" --seed "$seed" --quiet --out "$dir" >"$dir.log" 2>&1
-    echo $((SECONDS - start)) >"$dir.seconds"
-    "$bin" eval --run "$dir" --episodes 100 --seed 1000000 --json >"$dir.eval.json"
-}
-export -f one
-export bin OUT
+export -f train_and_eval
+export bin OUT TRAIN_FLAGS
 for agent in $AGENTS; do
     for seed in "${SEEDS[@]}"; do echo "$agent $seed"; done
-done | xargs -P "$JOBS" -L 1 bash -c 'one $0 $1'
+done | xargs -P "$JOBS" -L 1 bash -c '
+    env=robot-nav; [ "$0" = dqn ] && env=robot-nav-discrete
+    train_and_eval "$OUT/$env.$0.s$1" "$env" "$0" "$1" --episodes 100 --seed 1000000'
 
 printf '| agent | env | success rate per seed | mean success | mean return per seed | train s per seed |\n|---|---|---|---|---|---|\n'
 for agent in $AGENTS; do
