@@ -67,6 +67,14 @@ pub struct SwingUpSummary {
     pub held_pure: bool,
     /// The hybrid held it.
     pub held_hybrid: bool,
+    /// When the RL policy alone was upright for good (s), if it was.
+    pub settled_pure: Option<f64>,
+    /// When the hybrid was.
+    pub settled_hybrid: Option<f64>,
+    /// The step at which the RL policy's episode terminated, if it did before the horizon.
+    pub terminated_pure: Option<usize>,
+    /// The step at which the hybrid's did.
+    pub terminated_hybrid: Option<usize>,
 }
 
 impl From<&SwingUpComparison> for SwingUpSummary {
@@ -78,7 +86,18 @@ impl From<&SwingUpComparison> for SwingUpSummary {
             relative_reduction: c.relative_reduction(),
             held_pure: c.pure.held_upright,
             held_hybrid: c.hybrid.held_upright,
+            settled_pure: c.pure.settled_at,
+            settled_hybrid: c.hybrid.settled_at,
+            terminated_pure: c.pure.terminated_at(),
+            terminated_hybrid: c.hybrid.terminated_at(),
         }
+    }
+}
+
+impl SwingUpRun {
+    /// The step (1-based) at which the episode terminated, if it did.
+    pub fn terminated_at(&self) -> Option<usize> {
+        self.trajectory.steps.last().filter(|s| s.terminated).map(|_| self.trajectory.steps.len())
     }
 }
 

@@ -85,7 +85,8 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
         s,
         "One deterministic episode from hanging at rest with TD3 alone and with the hybrid u = LF·u_LQR + (1 − LF)·u_TD3, \
          LF = exp(−2.6 θ⁶) (eqs. 2.15–2.16); J is the task's cost summed over the episode. \"Held\" means within \
-         {:.2} rad of upright over the last {:.0} % of the episode. The thesis does not state its episode lengths, so \
+         {:.2} rad of upright over the last {:.0} % of an episode that ran to its horizon; \"from\" is when the pole \
+         entered that band for good. The thesis does not state its episode lengths, so \
          its absolute J are not comparable with ours; the relative reduction is.\n",
         HELD_TOLERANCE_RAD,
         100.0 * HELD_FRACTION
@@ -107,8 +108,8 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
             m.cost_pure,
             m.cost_hybrid,
             100.0 * m.relative_reduction,
-            if m.held_pure { "yes" } else { "no" },
-            if m.held_hybrid { "yes" } else { "no" }
+            held_cell(m.held_pure, m.settled_pure, m.terminated_pure),
+            held_cell(m.held_hybrid, m.settled_hybrid, m.terminated_hybrid)
         );
     }
     s.push('\n');
@@ -161,4 +162,14 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
         BALANCE_AGENTS.iter().map(|a| label(a)).collect::<Vec<_>>().join(", ")
     );
     s
+}
+
+/// "yes, from 2.35 s", "no: terminated at step 57" or "no".
+fn held_cell(held: bool, settled: Option<f64>, terminated: Option<usize>) -> String {
+    match (held, settled, terminated) {
+        (true, Some(t), _) => format!("yes, from {t:.2} s"),
+        (true, None, _) => "yes".into(),
+        (false, _, Some(step)) => format!("no: terminated at step {step}"),
+        (false, _, None) => "no".into(),
+    }
 }
