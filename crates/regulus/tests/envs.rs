@@ -117,6 +117,25 @@ fn swingup_cost_wraps_the_angle_so_hanging_costs_pi_squared() {
 }
 
 #[test]
+fn furuta_swingup_stops_the_arm_at_170_degrees_and_pays_for_hanging() {
+    use std::f64::consts::PI;
+    let mut env = make("furuta-swingup").unwrap();
+    // Hanging at rest: reward = offset 100 − 10π² > 0, so ending an episode early never pays.
+    env.reset(None, &ResetOptions::from_state(vec![0.0, 0.0, PI, 0.0])).unwrap();
+    let step = env.step(Action::Continuous(&[0.0])).unwrap();
+    assert!((step.info.cost - 10.0 * PI * PI).abs() < 1e-6, "{}", step.info.cost);
+    assert!((step.reward - (100.0 - step.info.cost)).abs() < 1e-9 && step.reward > 0.0);
+    assert!(!step.terminated);
+    // The arm driven past +170° meets its stop: terminated, not truncated; 165° is still free.
+    for (phi, stops) in [(165.0f64, false), (171.0, true), (-171.0, true)] {
+        env.reset(None, &ResetOptions::from_state(vec![phi.to_radians(), 0.0, PI, 0.0])).unwrap();
+        let step = env.step(Action::Continuous(&[0.0])).unwrap();
+        assert_eq!(step.terminated, stops, "φ = {phi}°");
+        assert!(!step.truncated);
+    }
+}
+
+#[test]
 fn termination_and_truncation_are_distinct() {
     // The cart leaves its 5 m track: terminated, not truncated.
     let mut env = make("cartpole-balance").unwrap();

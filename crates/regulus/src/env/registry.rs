@@ -7,7 +7,7 @@
 //! | `furuta-balance` | Furuta (§3.3.3), cost eq. 3.3, offset 5 | 300 | θ ~ U(±45°) | \|θ\| > 90° |
 //! | `pendulum-swingup` | pendulum, cost eq. 3.1 | 200 | hanging, θ = π ± 0.05 | never |
 //! | `cartpole-swingup` | cart-pole, cost eq. 3.2, offset 20 | 400 | hanging, θ = π ± 0.05 | \|x\| > 5 m |
-//! | `furuta-swingup` | Furuta, Table 1 parameters, cost of §3.4.1 | 400 | hanging, θ = π ± 0.05 | never |
+//! | `furuta-swingup` | Furuta, Table 1 parameters, cost of §3.4.1, offset 100 | 400 | hanging, θ = π ± 0.05 | \|φ\| > 170° (the arm's stop) |
 //! | `Pendulum-v1` | Gymnasium port | 200 | Gymnasium's | never |
 //! | `CartPole-v1` | Gymnasium port | 500 | Gymnasium's | Gymnasium's |
 //! | `robot-nav` | diff-drive robot, 10-beam lidar, map `stage` (survey §1); Δt = 0.1 s | 500 | start, goal random in free space | collision or arrival |
@@ -19,6 +19,12 @@
 //! of a 45° tilt, 20 that of hanging at rest. The §3.4.1 Furuta swing-up cost is printed with φ̇ and θ̇ twice
 //! (`0.3φ̇² + 0.03θ̇² + 10θ² + 1.0θ̇² + 0.0001u²`); it is read as
 //! 0.3φ² + 0.03φ̇² + 10θ² + θ̇² + 0.0001u², the balance cost's pattern with a heavier θ.
+//! Without a stop, TD3 settles on the local optimum the thesis describes in §2.8: the arm spins
+//! at ~7 rad/s and holds the pole near horizontal, where the wrapped φ costs little (seed 0 of
+//! the 200k-step preset, evaluation −13 329). As the thesis did, the swing-up therefore ends
+//! when the arm turns past a stop, at 170° either way — below 180°, so (sin φ, cos φ) still tell
+//! the agent how far it is from it — and the offset of 100 (above the 98.7 of hanging at rest)
+//! keeps the episode's end from paying.
 //!
 //! [`make_with_config`] overrides any of it from TOML:
 //! ```toml
@@ -53,6 +59,9 @@ pub struct EnvSpec {
     pub horizon: usize,
 }
 
+/// Where `furuta-swingup`'s arm meets its stop: 170°.
+const ARM_STOP_RAD: f64 = 170.0 * PI / 180.0;
+
 const SPECS: [EnvSpec; 10] = [
     EnvSpec {
         id: "pendulum-balance",
@@ -81,7 +90,8 @@ const SPECS: [EnvSpec; 10] = [
     },
     EnvSpec {
         id: "furuta-swingup",
-        description: "Furuta pendulum with Table 1 parameters, swing up and hold (thesis §3.4.1)",
+        description:
+            "Furuta pendulum with Table 1 parameters, swing up and hold, arm stop at ±170° (thesis §3.4.1)",
         horizon: 400,
     },
     EnvSpec { id: "Pendulum-v1", description: "exact port of Gymnasium's Pendulum-v1", horizon: 200 },
@@ -202,10 +212,10 @@ pub fn make_with_config(id: &str, config: &str) -> Result<Box<dyn Env>, EnvError
                 Task {
                     q: vec![0.3, 0.03, 10.0, 1.0],
                     r: vec![1e-4],
-                    offset: 0.0,
+                    offset: 100.0,
                     init_center: vec![0.0, 0.0, PI, 0.0],
                     init_half_width: vec![0.0, 0.0, 0.05, 0.0],
-                    limits: vec![f64::INFINITY; 4],
+                    limits: vec![ARM_STOP_RAD, f64::INFINITY, f64::INFINITY, f64::INFINITY],
                     horizon: spec.horizon,
                 }
             } else {
