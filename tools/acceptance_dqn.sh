@@ -5,8 +5,9 @@
 #                     for at least 2 of the seeds' 3.
 #   pendulum-balance  configs/pendulum-balance.dqn.toml (the thesis's 2×128, 21 torque levels);
 #                     `regulus simulate --init ±30°,0` — one deterministic episode (100 steps) from
-#                     each of θ₀ = +30° and −30°; balanced when |θ| ≤ 0.2 rad over the last 10 %
-#                     of it (the study's "held upright", study/swingup.rs); target: both starts
+#                     each of θ₀ = +30° and −30°; balanced when the pole never passes 90° and
+#                     |θ| ≤ 0.2 rad over the last 10 % of it (the study's "held upright",
+#                     study/swingup.rs); target: both starts
 #                     balanced for at least 2 of the seeds' 3. The LQR's episode from the same
 #                     starts is printed next to it.
 # Exit status 1 when a target is missed.
@@ -57,7 +58,7 @@ for env in $ENVS; do
                 for sign in "" -; do
                     csv="$OUT/$env-$seed.start$sign.csv"
                     "$bin" simulate --env "$env" --policy "$policy" --init "$sign$THIRTY_DEG,0" --out "$csv" >/dev/null 2>&1
-                    read -r verdict worst <<<"$(held_upright "$csv" theta)"
+                    read -r verdict worst <<<"$(held_upright "$csv" theta balance)"
                     ret=$(python3 -c 'import csv,sys; print(round(sum(float(r["reward"]) for r in csv.DictReader(open(sys.argv[1]))), 1))' "$csv")
                     [ "$verdict" = held ] || ok=0
                     row+=("$verdict $worst, $ret")

@@ -59,7 +59,7 @@ held_up_to() {
             csv="$OUT/furuta-balance-$tag.start$sign$deg.csv"
             "$bin" simulate --env furuta-balance --policy "$policy" "$@" \
                 --init "0,0,$sign$(python3 -c "import math; print(math.radians($deg))"),0" --out "$csv" >/dev/null 2>&1
-            read -r verdict worst <<<"$(held_upright "$csv" theta)"
+            read -r verdict worst <<<"$(held_upright "$csv" theta balance)"
             [ "$verdict" = held ] || { echo "$largest"; return; }
         done
         largest=$deg

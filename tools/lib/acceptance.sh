@@ -46,21 +46,24 @@ at_least() {
     python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) >= float(sys.argv[2]) else 1)' "$1" "$2"
 }
 
-# `held_upright CSV COLUMN`: reads a `regulus simulate --out` trajectory and prints
+# `held_upright CSV COLUMN [balance]`: reads a `regulus simulate --out` trajectory and prints
 # "held <max |angle|>" when the episode did not terminate and |COLUMN| ≤ 0.2 rad over the last
 # 10 % of its steps, else "fell <max |angle|>" — the study's own test of "upright and held"
-# (study/swingup.rs). The angle is wrapped to (−π, π], so a pole that turned over once and
-# stands counts as upright.
+# (study/swingup.rs). The angle is wrapped to (−π, π], so a swung-up pole that turned over once
+# and stands counts as upright; with `balance`, the pole must also stay within 90° of upright
+# at every step (a pole that falls over and comes round again has not been balanced).
 held_upright() {
-    python3 - "$1" "$2" <<'PY'
+    python3 - "$1" "$2" "${3:-}" <<'PY'
 import csv, math, sys
-path, column = sys.argv[1:]
+path, column, mode = sys.argv[1:]
 rows = list(csv.DictReader(open(path)))
 angles = [float(r[column]) for r in rows]
 wrap = lambda a: math.atan2(math.sin(a), math.cos(a))
 tail = angles[len(angles) - max(1, math.ceil(len(angles) * 0.1)):]
 worst = max(abs(wrap(a)) for a in tail)
 held = worst <= 0.2 and rows[-1]["terminated"] == "false"
+if mode == "balance":
+    held = held and all(abs(wrap(a)) <= math.pi / 2 for a in angles)
 print(f"{'held' if held else 'fell'} {worst:.3f}")
 PY
 }

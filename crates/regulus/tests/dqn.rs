@@ -115,3 +115,44 @@ fn bad_run_directories_and_checkpoints_are_explained() {
     assert!(err.to_string().contains("discretize"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Whether a deterministic episode from θ₀ = `theta0` (at rest) balances the pendulum: the
+/// pole never passes 90° and stays within 0.2 rad of upright over the last 10 % of the
+/// episode (the swing-up study's "held").
+fn balances_from(run_dir: &std::path::Path, theta0: f64) -> (bool, f64) {
+    let run::TrainedRun { mut policy, mut env, .. } = run::load_policy(run_dir).unwrap();
+    let start = regulus::env::ResetOptions::from_state(vec![theta0, 0.0]);
+    let episode =
+        regulus::agent::rollout(env.as_mut(), policy.as_mut(), usize::MAX, Some(0), &start).unwrap();
+    let angle = |s: &regulus::agent::Transition| regulus::plant::wrap_angle(s.state[0]).abs();
+    let n = episode.steps.len();
+    let tail = &episode.steps[n - n.div_ceil(10)..];
+    let worst_tail = tail.iter().map(angle).fold(0.0, f64::max);
+    let upright_throughout = episode.steps.iter().all(|s| angle(s) <= std::f64::consts::FRAC_PI_2);
+    (upright_throughout && worst_tail <= 0.2, worst_tail)
+}
+
+#[test]
+fn dqn_balances_the_pendulum_from_30_degrees_for_two_of_three_seeds() {
+    // The preset (2×128, 21 torque levels, 60k steps); the 5 N·m actuator barely exceeds the
+    // gravity torque at 30° (4.9 N·m), so the policy must push at its limit to recover.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/pendulum-balance.dqn.toml"
+    ))
+    .unwrap();
+    let thirty = 30f64.to_radians();
+    let mut results = Vec::new();
+    for seed in 0..3 {
+        let mut config = TrainConfig::from_toml(&text).unwrap();
+        config.seed = seed;
+        config.loop_config.eval_every = 0;
+        config.loop_config.checkpoint_every = 0;
+        let dir = temp_dir(&format!("pendulum{seed}"));
+        run::start(&config, &dir, &mut quiet).unwrap();
+        results.push((seed, balances_from(&dir, thirty), balances_from(&dir, -thirty)));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    let balanced = results.iter().filter(|(_, plus, minus)| plus.0 && minus.0).count();
+    assert!(balanced >= 2, "(seed, (+30° held, worst |θ| at the end), (−30° …)): {results:?}");
+}
