@@ -3,6 +3,7 @@
 use crate::{files, plot};
 use anyhow::{bail, Context, Result};
 use regulus::agent::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
+use regulus::control::hybrid::{HybridPolicy, LinearityFactor};
 use regulus::control::{Lqr, LqrPolicy};
 use regulus::env::{make_with_config, Env, ResetOptions};
 use std::fmt::Write as _;
@@ -18,9 +19,14 @@ pub struct SimulateArgs {
     /// directory made by `regulus train` (its trained policy).
     #[arg(long, default_value = "random")]
     policy: String,
-    /// With `--policy lqr`: the discrete design (DARE at the env's Δt) instead of the continuous one.
+    /// With `--policy lqr` or `--hybrid`: the discrete design (DARE at the env's Δt) instead of
+    /// the continuous one.
     #[arg(long)]
     discrete: bool,
+    /// With a run directory as `--policy`: the thesis's hybrid controller (eqs. 2.15–2.16),
+    /// u = LF·u_LQR + (1 − LF)·u_RL with LF = exp(−2.6 θ⁶), the LQR as `--discrete` chooses.
+    #[arg(long)]
+    hybrid: bool,
     /// Most steps to run [default: the env's horizon]; the run also stops when the episode ends.
     #[arg(long)]
     steps: Option<usize>,
@@ -120,6 +126,20 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         };
         (env, policy, env_config, false)
     };
+    if args.hybrid {
+        if !trained {
+            bail!("--hybrid blends a trained policy with the LQR: give a run directory made by `regulus train` as --policy");
+        }
+        if !matches!(env.action_space(), regulus::env::Space::Box { .. }) {
+            bail!(
+                "--hybrid needs a run with continuous actions (the LQR's are); {} acts on a discretized env",
+                args.policy
+            );
+        }
+        let lqr = build_policy("lqr", env.as_ref(), args.seed, args.discrete)?;
+        let plant = env.plant().expect("build_policy(\"lqr\") checked the plant");
+        policy = Box::new(HybridPolicy::new(lqr, policy, LinearityFactor::for_plant(plant)));
+    }
     let steps = args.steps.or(env.max_episode_steps()).unwrap_or(1000);
     if steps == 0 {
         bail!("--steps 0 runs nothing; give at least 1");

@@ -220,3 +220,61 @@ fn eval_reports_lengths_and_the_success_rate_on_goal_tasks_only() {
         }
     }
 }
+
+#[test]
+fn simulate_hybrid_blends_a_trained_run_with_the_lqr() {
+    let dir = temp_dir("hybrid");
+    let train = |env: &str, agent: &str, out: &PathBuf| {
+        let hidden = format!("{agent}.hidden=[8, 8]");
+        let o = regulus(&[
+            "train",
+            "--env",
+            env,
+            "--agent",
+            agent,
+            "--steps",
+            "300",
+            "--set",
+            "loop.learning_starts=100",
+            "--set",
+            "loop.eval_every=0",
+            "--set",
+            &hidden,
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    let td3 = dir.join("td3");
+    train("pendulum-swingup", "td3", &td3);
+    // Started 0.1 rad from upright, the blend is all but pure LQR (LF = exp(−2.6·10⁻⁶)): it
+    // brings the pole to upright, whatever the barely trained TD3 would do.
+    let csv = dir.join("hybrid.csv");
+    let o = regulus(&[
+        "simulate",
+        "--env",
+        "pendulum-swingup",
+        "--policy",
+        td3.to_str().unwrap(),
+        "--hybrid",
+        "--discrete",
+        "--init",
+        "0,0",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let last: Vec<&str> = text.lines().last().unwrap().split(',').collect();
+    let theta: f64 = last[2].parse().unwrap();
+    assert!(theta.abs() < 1e-3, "hybrid from 0.1 rad ended at θ = {theta}");
+    // Not a run directory, or a run on discretized actions: clear errors.
+    let o = regulus(&["simulate", "--env", "pendulum-swingup", "--policy", "lqr", "--hybrid"]);
+    assert!(!o.status.success() && stderr(&o).contains("run directory"), "{}", stderr(&o));
+    let dqn = dir.join("dqn");
+    train("pendulum-balance", "dqn", &dqn);
+    let o =
+        regulus(&["simulate", "--env", "pendulum-balance", "--policy", dqn.to_str().unwrap(), "--hybrid"]);
+    assert!(!o.status.success() && stderr(&o).contains("continuous actions"), "{}", stderr(&o));
+}
