@@ -48,7 +48,7 @@ at_least() {
 
 # `held_upright CSV COLUMN [balance]`: reads a `regulus simulate --out` trajectory and prints
 # "held <max |angle|>" when the episode did not terminate and |COLUMN| ≤ 0.2 rad over the last
-# 10 % of its steps, else "fell <max |angle|>" — the study's own test of "upright and held"
+# 10 % of its steps, else "missed <max |angle|>" — the study's own test of "upright and held"
 # (study/swingup.rs). The angle is wrapped to (−π, π], so a swung-up pole that turned over once
 # and stands counts as upright; with `balance`, the pole must also stay within 90° of upright
 # at every step (a pole that falls over and comes round again has not been balanced).
@@ -64,6 +64,6 @@ worst = max(abs(wrap(a)) for a in tail)
 held = worst <= 0.2 and rows[-1]["terminated"] == "false"
 if mode == "balance":
     held = held and all(abs(wrap(a)) <= math.pi / 2 for a in angles)
-print(f"{'held' if held else 'fell'} {worst:.3f}")
+print(f"{'held' if held else 'missed'} {worst:.3f}")
 PY
 }
