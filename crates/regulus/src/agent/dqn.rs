@@ -15,6 +15,7 @@
 //! Every C env steps the target moves towards the online network: θ′ ← τθ + (1 − τ)θ′ (τ = 1
 //! is the hard copy of the original DQN).
 
+use super::config_checks::{network_and_discount, soft_update_rate};
 use super::{Agent, Policy, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
@@ -93,24 +94,11 @@ impl DqnConfig {
     /// Checks the hyperparameters.
     pub fn validate(&self) -> Result<(), String> {
         let prob = |v: f64| (0.0..=1.0).contains(&v);
-        if self.hidden.contains(&0) {
-            return Err("dqn.hidden: every layer needs at least one unit".into());
-        }
-        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!("dqn.learning_rate = {} must be > 0", self.learning_rate));
-        }
-        if self.batch_size == 0 {
-            return Err("dqn.batch_size must be at least 1".into());
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return Err(format!("dqn.gamma = {} must lie in [0, 1]", self.gamma));
-        }
+        network_and_discount("dqn", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
         if self.target_update_interval == 0 {
             return Err("dqn.target_update_interval must be at least 1".into());
         }
-        if !(self.tau > 0.0 && self.tau <= 1.0) {
-            return Err(format!("dqn.tau = {} must lie in (0, 1]", self.tau));
-        }
+        soft_update_rate("dqn", self.tau)?;
         if !prob(self.exploration_fraction)
             || !prob(self.exploration_initial_eps)
             || !prob(self.exploration_final_eps)

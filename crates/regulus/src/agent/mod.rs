@@ -2,6 +2,7 @@
 //! every evaluation and study can compare any of them on the same env.
 
 pub mod actor_critic;
+mod config_checks;
 pub mod ddpg;
 pub mod dqn;
 pub mod ppo;

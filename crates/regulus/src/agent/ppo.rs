@@ -29,6 +29,7 @@
 //! does (`normalize_observations`, off by default): `clip((o − μ) / √(σ² + 1e-8), ±10)`, the
 //! statistics updated with every observation the rollouts see and frozen in evaluation.
 
+use super::config_checks::network_and_discount;
 use super::sac::{check_action_box, read_json, unscale, write_json};
 use super::{Agent, Policy, UpdateStats};
 use crate::env::EnvError;
@@ -119,23 +120,15 @@ impl PpoConfig {
     /// Checks the hyperparameters.
     pub fn validate(&self) -> Result<(), String> {
         let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
-        if self.hidden.contains(&0) {
-            return Err("ppo.hidden: every layer needs at least one unit".into());
-        }
-        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!("ppo.learning_rate = {} must be > 0", self.learning_rate));
-        }
-        if self.n_envs == 0 || self.n_steps == 0 || self.batch_size == 0 || self.n_epochs == 0 {
-            return Err("ppo.n_envs, n_steps, batch_size and n_epochs must each be at least 1".into());
+        network_and_discount("ppo", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
+        if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 {
+            return Err("ppo.n_envs, n_steps and n_epochs must each be at least 1".into());
         }
         if self.normalize_advantage && self.n_envs * self.n_steps < 2 {
             return Err("ppo: advantage normalization needs n_steps × n_envs ≥ 2".into());
         }
-        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
-            return Err(format!(
-                "ppo.gamma = {} and ppo.gae_lambda = {} must lie in [0, 1]",
-                self.gamma, self.gae_lambda
-            ));
+        if !(0.0..=1.0).contains(&self.gae_lambda) {
+            return Err(format!("ppo.gae_lambda = {} must lie in [0, 1]", self.gae_lambda));
         }
         if !(self.clip_range > 0.0 && self.clip_range.is_finite()) {
             return Err(format!("ppo.clip_range = {} must be > 0", self.clip_range));

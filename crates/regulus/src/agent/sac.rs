@@ -23,6 +23,7 @@
 //! env-unit actions (what the loop steps the env with); the critics see them mapped back to
 //! [−1, 1] (SB3 stores the scaled action instead — the same numbers).
 
+use super::config_checks::{network_and_discount, soft_update_rate};
 use super::{Agent, Policy, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
@@ -123,21 +124,8 @@ impl Default for SacConfig {
 impl SacConfig {
     /// Checks the hyperparameters.
     pub fn validate(&self) -> Result<(), String> {
-        if self.hidden.contains(&0) {
-            return Err("sac.hidden: every layer needs at least one unit".into());
-        }
-        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!("sac.learning_rate = {} must be > 0", self.learning_rate));
-        }
-        if self.batch_size == 0 {
-            return Err("sac.batch_size must be at least 1".into());
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return Err(format!("sac.gamma = {} must lie in [0, 1]", self.gamma));
-        }
-        if !(self.tau > 0.0 && self.tau <= 1.0) {
-            return Err(format!("sac.tau = {} must lie in (0, 1]", self.tau));
-        }
+        network_and_discount("sac", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
+        soft_update_rate("sac", self.tau)?;
         match self.ent_coef {
             EntCoef::Auto { init } | EntCoef::Fixed(init) if !(init > 0.0 && init.is_finite()) => {
                 return Err(format!("sac.ent_coef: the coefficient {init} must be > 0"));

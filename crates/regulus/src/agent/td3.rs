@@ -38,6 +38,7 @@
 //! (Plappert et al. 2018 normalize both networks so).
 
 use super::actor_critic::{ActionBox, ActionNoise, DeterministicPolicy};
+use super::config_checks::{network_and_discount, soft_update_rate};
 use super::{Agent, Policy, UpdateStats};
 use crate::nn::{
     clip_grad_norm, load_from, mse, polyak_update, save_to, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
@@ -111,21 +112,8 @@ impl Td3Config {
 
     /// [`Td3Config::validate`] naming the config section `section` in messages.
     pub(crate) fn validate_in(&self, section: &str) -> Result<(), String> {
-        if self.hidden.contains(&0) {
-            return Err(format!("{section}.hidden: every layer needs at least one unit"));
-        }
-        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!("{section}.learning_rate = {} must be > 0", self.learning_rate));
-        }
-        if self.batch_size == 0 {
-            return Err(format!("{section}.batch_size must be at least 1"));
-        }
-        if !(0.0..=1.0).contains(&self.gamma) {
-            return Err(format!("{section}.gamma = {} must lie in [0, 1]", self.gamma));
-        }
-        if !(self.tau > 0.0 && self.tau <= 1.0) {
-            return Err(format!("{section}.tau = {} must lie in (0, 1]", self.tau));
-        }
+        network_and_discount(section, &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
+        soft_update_rate(section, self.tau)?;
         if self.policy_delay == 0 {
             return Err(format!(
                 "{section}.policy_delay must be at least 1 (1 updates the actor every step)"
