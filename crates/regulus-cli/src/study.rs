@@ -37,43 +37,13 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
     let config = DpVsDqnConfig { episodes: args.episodes, seed: args.seed, ..DpVsDqnConfig::default() };
     let result = run(graph.mdp(), &config)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
-    let mut csv = String::from("episode,return,mean_abs_error\n");
-    for (k, (r, e)) in result.episode_returns.iter().zip(&result.mean_abs_errors).enumerate() {
-        let _ = writeln!(csv, "{},{r},{e}", k + 1);
-    }
-    files::write_atomic(&args.out.join("dp_vs_dqn.csv"), csv.as_bytes())?;
+    files::write_atomic(&args.out.join("dp_vs_dqn.csv"), result.episodes_csv().as_bytes())?;
     let mut values = String::from("state,v_star,max_q\n");
     for (s, (v, q)) in result.optimal_values.iter().zip(&result.learned_values).enumerate() {
         let _ = writeln!(values, "{},{v},{q}", graph.name(s));
     }
     files::write_atomic(&args.out.join("values.csv"), values.as_bytes())?;
-    let returns: Vec<(f64, f64)> =
-        result.episode_returns.iter().enumerate().map(|(k, r)| ((k + 1) as f64, *r)).collect();
-    let errors: Vec<(f64, f64)> =
-        result.mean_abs_errors.iter().enumerate().map(|(k, e)| ((k + 1) as f64, *e)).collect();
-    let optimal: Vec<(f64, f64)> =
-        vec![(1.0, result.optimal_return), (returns.len() as f64, result.optimal_return)];
-    plot::panels(
-        &args.out.join("fig9_returns.png"),
-        "DQN on the graph MDP: return per training episode (thesis Fig. 9)",
-        "episode",
-        &[plot::Panel {
-            y_label: "return".into(),
-            series: vec![
-                plot::Series { label: "DQN episode".into(), points: &returns },
-                plot::Series { label: "optimal (value iteration)".into(), points: &optimal },
-            ],
-        }],
-    )?;
-    plot::panels(
-        &args.out.join("fig10_error.png"),
-        "mean |max_a Q(s,a) − V*(s)| over training (thesis Fig. 10)",
-        "episode",
-        &[plot::Panel {
-            y_label: "mean abs error".into(),
-            series: vec![plot::Series { label: "error".into(), points: &errors }],
-        }],
-    )?;
+    plot::draw_figure(&args.out.join("dp_vs_dqn.png"), &result.figure("dp_vs_dqn.png"))?;
     let names = |p: &[usize]| p.iter().map(|&s| graph.name(s).to_string()).collect::<Vec<_>>().join(" → ");
     println!(
         "value iteration: optimal path {} (return {})",

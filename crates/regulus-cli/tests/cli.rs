@@ -278,3 +278,18 @@ fn simulate_hybrid_blends_a_trained_run_with_the_lqr() {
         regulus(&["simulate", "--env", "pendulum-balance", "--policy", dqn.to_str().unwrap(), "--hybrid"]);
     assert!(!o.status.success() && stderr(&o).contains("continuous actions"), "{}", stderr(&o));
 }
+
+#[test]
+fn study_dp_vs_dqn_writes_its_data_and_figure() {
+    let dir = temp_dir("study");
+    let o = regulus(&["study", "dp-vs-dqn", "--episodes", "30", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("value iteration: optimal path"), "{}", stdout(&o));
+    let csv = std::fs::read_to_string(dir.join("dp_vs_dqn.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 31, "a header and one row per episode");
+    let values = std::fs::read_to_string(dir.join("values.csv")).unwrap();
+    assert_eq!(values.lines().count(), 17, "a header and one row per state of the 16-node graph");
+    assert!(std::fs::metadata(dir.join("dp_vs_dqn.png")).unwrap().len() > 1000);
+    let o = regulus(&["study", "dp-vs-dq", "--out", dir.to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("available: dp-vs-dqn"), "{}", stderr(&o));
+}

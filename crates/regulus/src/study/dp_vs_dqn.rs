@@ -7,6 +7,7 @@
 //! trained and do not count). At the end the greedy path of the network is compared with the
 //! optimal one.
 
+use super::figure::{Curve, Figure, Panel};
 use super::StudyError;
 use crate::agent::dqn::{Dqn, DqnConfig};
 use crate::agent::Agent;
@@ -18,6 +19,7 @@ use crate::replay::{ReplayBuffer, UniformReplay};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
 
 /// The 16-node layered graph MDP the study ships (in the spirit of thesis Fig. 8), as CSV.
 pub const LAYERED16_CSV: &str = include_str!("../../../../tests/fixtures/mdp/layered16.csv");
@@ -78,6 +80,45 @@ pub struct DpVsDqn {
     pub greedy_path: Vec<usize>,
     /// Its undiscounted return.
     pub greedy_return: f64,
+}
+
+impl DpVsDqn {
+    /// Figs. 9–10 as one figure of two panels: the return of every training episode next to the
+    /// optimal return, and the mean |max Q − V*| per episode.
+    pub fn figure(&self, file: &str) -> Figure {
+        let per_episode = |ys: &[f64]| ys.iter().enumerate().map(|(k, y)| ((k + 1) as f64, *y)).collect();
+        let last = self.episode_returns.len().max(1) as f64;
+        let optimal = vec![(1.0, self.optimal_return), (last, self.optimal_return)];
+        Figure {
+            file: file.into(),
+            title: "graph MDP: DQN return per episode and mean |max Q − V*| (thesis Figs. 9–10)".into(),
+            x_label: "episode".into(),
+            panels: vec![
+                Panel {
+                    y_label: "return".into(),
+                    log_y: false,
+                    curves: vec![
+                        Curve::new("DQN", per_episode(&self.episode_returns)),
+                        Curve::new("optimal (value iteration)", optimal),
+                    ],
+                },
+                Panel {
+                    y_label: "mean abs error".into(),
+                    log_y: false,
+                    curves: vec![Curve::new("DQN", per_episode(&self.mean_abs_errors))],
+                },
+            ],
+        }
+    }
+
+    /// `episode,return,mean_abs_error`, one row per training episode.
+    pub fn episodes_csv(&self) -> String {
+        let mut s = String::from("episode,return,mean_abs_error\n");
+        for (k, (r, e)) in self.episode_returns.iter().zip(&self.mean_abs_errors).enumerate() {
+            let _ = writeln!(s, "{},{r},{e}", k + 1);
+        }
+        s
+    }
 }
 
 fn walk(mdp: &Mdp, env: &mut MdpEnv, mut choose: impl FnMut(usize) -> usize) -> (Vec<usize>, f64) {

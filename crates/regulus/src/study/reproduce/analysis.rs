@@ -327,11 +327,7 @@ impl Results {
             );
         }
         t.push(("table2_swingup_cost.csv".into(), s));
-        let mut s = String::from("episode,return,mean_abs_error\n");
-        for (k, (r, e)) in self.dp.episode_returns.iter().zip(&self.dp.mean_abs_errors).enumerate() {
-            let _ = writeln!(s, "{},{r},{e}", k + 1);
-        }
-        t.push(("dp_vs_dqn.csv".into(), s));
+        t.push(("dp_vs_dqn.csv".into(), self.dp.episodes_csv()));
         let mut s = String::from("env,agent,seed,step,mean_return\n");
         for r in &self.comparison {
             for (seed, curve) in r.curves.iter().enumerate() {
@@ -593,32 +589,7 @@ impl Results {
                 panels,
             });
         }
-        let dp = &self.dp;
-        let returns: Vec<(f64, f64)> =
-            dp.episode_returns.iter().enumerate().map(|(k, r)| ((k + 1) as f64, *r)).collect();
-        let errors: Vec<(f64, f64)> =
-            dp.mean_abs_errors.iter().enumerate().map(|(k, e)| ((k + 1) as f64, *e)).collect();
-        let optimal = vec![(1.0, dp.optimal_return), (returns.len().max(1) as f64, dp.optimal_return)];
-        figs.push(Figure {
-            file: "figures/dp_vs_dqn.png".into(),
-            title: "graph MDP: DQN return per episode and mean |max Q − V*| (thesis Figs. 9–10)".into(),
-            x_label: "episode".into(),
-            panels: vec![
-                Panel {
-                    y_label: "return".into(),
-                    log_y: false,
-                    curves: vec![
-                        Curve::new("DQN", returns),
-                        Curve::new("optimal (value iteration)", optimal),
-                    ],
-                },
-                Panel {
-                    y_label: "mean abs error".into(),
-                    log_y: false,
-                    curves: vec![Curve::new("DQN", errors)],
-                },
-            ],
-        });
+        figs.push(self.dp.figure("figures/dp_vs_dqn.png"));
         for env in COMPARISON_ENVS {
             let curves = self
                 .comparison
