@@ -249,6 +249,23 @@ fn adam(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("step", n), |b| {
             b.iter(|| opt.step(black_box(&mut params), &grads))
         });
+        // The same step after 2 MiB of other memory traffic, as between two updates in training
+        // (the forward and backward passes of the online and target networks), and that
+        // traffic alone.
+        let mut other = vec![0.0f32; 1 << 19];
+        g.bench_function(BenchmarkId::new("step_after_2MiB", n), |b| {
+            b.iter(|| {
+                other.iter_mut().for_each(|x| *x += 1.0);
+                black_box(&mut other);
+                opt.step(black_box(&mut params), &grads)
+            })
+        });
+        g.bench_function(BenchmarkId::new("2MiB_alone", n), |b| {
+            b.iter(|| {
+                other.iter_mut().for_each(|x| *x += 1.0);
+                black_box(&mut other);
+            })
+        });
         let src = data(4 * n, 6);
         let mut dst = vec![0.0f32; 3 * n];
         g.bench_function(BenchmarkId::new("copy_4r_3w", n), |b| {

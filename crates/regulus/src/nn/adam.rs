@@ -34,24 +34,49 @@ impl Default for AdamConfig {
 }
 
 /// Adam's state for one parameter vector: the moment estimates and the step count.
+///
+/// Both moments live in one buffer, m from [`M_AT`] and v 2 KiB further modulo 4 KiB. Large
+/// vectors are page-aligned by the allocator at the same offset, so separate `Vec`s for the
+/// parameters, the gradients, m and v put element i of all four at the same address modulo
+/// 4 KiB; the processor then takes each load of v[i] or p[i] for a read of the store to m[i] or
+/// v[i] just before it ("4K aliasing") and waits for it: one step over the 67,586 parameters of
+/// a 4-256-256-2 network took 222 µs that way against 56 µs with the moments staggered.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Adam {
     config: AdamConfig,
-    m: Vec<f32>,
-    v: Vec<f32>,
+    moments: Vec<f32>,
+    n: usize,
+    v_at: usize,
     step: u64,
+}
+
+/// Where m starts in the moment buffer: 1 KiB in, away from the parameters and gradients at
+/// the start of their own pages.
+const M_AT: usize = 256;
+
+/// Where v starts for `n` parameters: after m, at a distance from m of 2 KiB modulo 4 KiB.
+fn v_at(n: usize) -> usize {
+    const FLOATS_2K: usize = 512;
+    const FLOATS_4K: usize = 1024;
+    let end = M_AT + n;
+    let gap = (M_AT + FLOATS_2K + FLOATS_4K - end % FLOATS_4K) % FLOATS_4K;
+    end + gap
 }
 
 impl Adam {
     /// Fresh state (zero moments, step 0) for `num_params` parameters.
     pub fn new(num_params: usize, config: AdamConfig) -> Self {
-        Self { config, m: vec![0.0; num_params], v: vec![0.0; num_params], step: 0 }
+        let v_at = v_at(num_params);
+        Self { config, moments: vec![0.0; v_at + num_params], n: num_params, v_at, step: 0 }
     }
 
     /// State restored from a file; the caller has checked that `m` and `v` have equal lengths.
     pub(crate) fn from_state(config: AdamConfig, step: u64, m: Vec<f32>, v: Vec<f32>) -> Self {
         debug_assert_eq!(m.len(), v.len());
-        Self { config, m, v, step }
+        let mut adam = Self { step, ..Self::new(m.len(), config) };
+        adam.moments[M_AT..M_AT + adam.n].copy_from_slice(&m);
+        adam.moments[adam.v_at..].copy_from_slice(&v);
+        adam
     }
 
     /// One update of `params` with gradient `grads`.
@@ -59,8 +84,8 @@ impl Adam {
     /// # Panics
     /// If `params` or `grads` do not have the length this state was made for.
     pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
-        assert_eq!(params.len(), self.m.len(), "Adam::step: params length differs from the optimizer's");
-        assert_eq!(grads.len(), self.m.len(), "Adam::step: grads length differs from the optimizer's");
+        assert_eq!(params.len(), self.n, "Adam::step: params length differs from the optimizer's");
+        assert_eq!(grads.len(), self.n, "Adam::step: grads length differs from the optimizer's");
         self.step += 1;
         let AdamConfig { lr, beta1, beta2, eps } = self.config;
         // PyTorch computes the bias corrections as Python floats (f64).
@@ -70,7 +95,9 @@ impl Adam {
         let step_size = (lr as f64 / bias1) as f32;
         let inv_bias2_sqrt = (1.0 / bias2_sqrt) as f32;
         let (one_m_b1, one_m_b2) = (1.0 - beta1, 1.0 - beta2);
-        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(&mut self.m).zip(&mut self.v) {
+        let (head, v) = self.moments.split_at_mut(self.v_at);
+        let m = &mut head[M_AT..M_AT + self.n];
+        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m).zip(v) {
             *m = beta1 * *m + one_m_b1 * g;
             *v = beta2 * *v + one_m_b2 * g * g;
             let denom = v.sqrt() * inv_bias2_sqrt + eps;
@@ -95,16 +122,41 @@ impl Adam {
 
     /// The number of parameters this state is for.
     pub fn num_params(&self) -> usize {
-        self.m.len()
+        self.n
     }
 
     /// The first-moment estimate `m`.
     pub fn first_moment(&self) -> &[f32] {
-        &self.m
+        &self.moments[M_AT..M_AT + self.n]
     }
 
     /// The second-moment estimate `v`.
     pub fn second_moment(&self) -> &[f32] {
-        &self.v
+        &self.moments[self.v_at..]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_moments_sit_2_kib_apart_modulo_4_kib_and_survive_a_round_trip() {
+        for n in [1, 3, 1000, 4_481, 67_586] {
+            let mut adam = Adam::new(n, AdamConfig::default());
+            let grads: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin()).collect();
+            let mut params = vec![0.5f32; n];
+            adam.step(&mut params, &grads);
+            let gap = adam.second_moment().as_ptr() as usize - adam.first_moment().as_ptr() as usize;
+            assert_eq!(gap % 4096, 2048, "n = {n}");
+            assert_eq!((adam.first_moment().len(), adam.second_moment().len()), (n, n));
+            let back = Adam::from_state(
+                *adam.config(),
+                adam.step_count(),
+                adam.first_moment().to_vec(),
+                adam.second_moment().to_vec(),
+            );
+            assert_eq!(back, adam, "n = {n}");
+        }
     }
 }
