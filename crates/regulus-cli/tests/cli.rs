@@ -1,6 +1,6 @@
 //! The `regulus` binary as a user runs it: outputs, files and error messages.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn regulus(args: &[&str]) -> Output {
@@ -176,30 +176,37 @@ fn reproduce_rejects_bad_flags_and_foreign_directories_before_training() {
     assert!(dir.join("runs/pendulum-balance.dqn.s0").exists());
 }
 
+/// Trains `agent` on `env` for 300 steps with 8-unit hidden layers into `out`: a run directory
+/// to exercise the commands that read one.
+fn train_tiny(env: &str, agent: &str, out: &Path) {
+    let hidden = format!("{agent}.hidden=[8, 8]");
+    let o = regulus(&[
+        "train",
+        "--env",
+        env,
+        "--agent",
+        agent,
+        "--steps",
+        "300",
+        "--set",
+        "loop.learning_starts=100",
+        "--set",
+        "loop.eval_every=0",
+        "--set",
+        &hidden,
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 #[test]
 fn eval_reports_lengths_and_the_success_rate_on_goal_tasks_only() {
     let dir = temp_dir("eval-success");
     for (env, agent) in [("robot-nav", "td3"), ("pendulum-balance", "td3")] {
         let run = dir.join(env);
-        let o = regulus(&[
-            "train",
-            "--env",
-            env,
-            "--agent",
-            agent,
-            "--steps",
-            "300",
-            "--set",
-            "loop.learning_starts=100",
-            "--set",
-            "loop.eval_every=0",
-            "--set",
-            "td3.hidden=[8, 8]",
-            "--quiet",
-            "--out",
-            run.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
+        train_tiny(env, agent, &run);
         let o = regulus(&["eval", "--run", run.to_str().unwrap(), "--episodes", "3", "--json"]);
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -224,30 +231,8 @@ fn eval_reports_lengths_and_the_success_rate_on_goal_tasks_only() {
 #[test]
 fn simulate_hybrid_blends_a_trained_run_with_the_lqr() {
     let dir = temp_dir("hybrid");
-    let train = |env: &str, agent: &str, out: &PathBuf| {
-        let hidden = format!("{agent}.hidden=[8, 8]");
-        let o = regulus(&[
-            "train",
-            "--env",
-            env,
-            "--agent",
-            agent,
-            "--steps",
-            "300",
-            "--set",
-            "loop.learning_starts=100",
-            "--set",
-            "loop.eval_every=0",
-            "--set",
-            &hidden,
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-    };
     let td3 = dir.join("td3");
-    train("pendulum-swingup", "td3", &td3);
+    train_tiny("pendulum-swingup", "td3", &td3);
     // Started 0.1 rad from upright, the blend is all but pure LQR (LF = exp(−2.6·10⁻⁶)): it
     // brings the pole to upright, whatever the barely trained TD3 would do.
     let csv = dir.join("hybrid.csv");
@@ -273,7 +258,7 @@ fn simulate_hybrid_blends_a_trained_run_with_the_lqr() {
     let o = regulus(&["simulate", "--env", "pendulum-swingup", "--policy", "lqr", "--hybrid"]);
     assert!(!o.status.success() && stderr(&o).contains("run directory"), "{}", stderr(&o));
     let dqn = dir.join("dqn");
-    train("pendulum-balance", "dqn", &dqn);
+    train_tiny("pendulum-balance", "dqn", &dqn);
     let o =
         regulus(&["simulate", "--env", "pendulum-balance", "--policy", dqn.to_str().unwrap(), "--hybrid"]);
     assert!(!o.status.success() && stderr(&o).contains("continuous actions"), "{}", stderr(&o));
