@@ -245,7 +245,7 @@ fn simulate_hybrid_blends_a_trained_run_with_the_lqr() {
         "--hybrid",
         "--discrete",
         "--init",
-        "0,0",
+        "0.1,0",
         "--out",
         csv.to_str().unwrap(),
     ]);
