@@ -20,31 +20,17 @@ with 0).
 Prints one JSON line: seed, steps, net, seconds, cpu_seconds, build_seconds, mean_return,
 std_return, returns, threads, and the versions of Python, torch, stable-baselines3, gymnasium
 and numpy. ``OPENBLAS_CORETYPE``/``OPENBLAS_L2_SIZE`` are dropped and BLAS/OpenMP thread
-counts default to 1, as in tools/bench_dqn_sb3.py.
+counts default to 1 (tools/sb3_timing.py, which also does the timing and the evaluation).
 """
 
 import argparse
-import json
-import os
-import platform
 import sys
-import time
 
-for _var in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE"):
-    if _var in os.environ:
-        del os.environ[_var]
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
+import sb3_timing  # first: it sets the thread environment before numpy loads
 import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-import stable_baselines3  # noqa: E402
-import torch  # noqa: E402
 from stable_baselines3 import TD3  # noqa: E402
-from stable_baselines3.common.evaluation import evaluate_policy  # noqa: E402
-from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.noise import NormalActionNoise  # noqa: E402
-from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
+import numpy as np  # noqa: E402
 
 ENV_ID = "Pendulum-v1"
 
@@ -58,64 +44,27 @@ def main(argv=None):
     args = parser.parse_args(argv)
     net = [int(w) for w in args.net.split(",")]
 
-    torch.set_num_threads(1)
-    try:
-        torch.set_num_interop_threads(1)
-    except RuntimeError:  # already set (only possible before any parallel work)
-        pass
-
-    start = time.perf_counter()
-    env = gym.make(ENV_ID)
-    n_actions = env.action_space.shape[0]
-    model = TD3(
-        "MlpPolicy",
-        env,
-        learning_rate=1e-3,
-        buffer_size=200_000,
-        learning_starts=10_000,
-        gamma=0.98,
-        train_freq=(1, "episode"),
-        gradient_steps=-1,
-        action_noise=NormalActionNoise(mean=np.zeros(n_actions), sigma=0.1 * np.ones(n_actions)),
-        policy_kwargs=dict(net_arch=net),
-        seed=args.seed,
-        device="cpu",
-        verbose=0,
-    )
-    build_seconds = time.perf_counter() - start
-
-    start, cpu_start = time.perf_counter(), time.process_time()
-    model.learn(total_timesteps=args.steps)
-    seconds = time.perf_counter() - start
-    cpu_seconds = time.process_time() - cpu_start
-
-    eval_env = DummyVecEnv([lambda: Monitor(gym.make(ENV_ID))])
-    eval_env.seed(0)
-    returns, _lengths = evaluate_policy(
-        model, eval_env, n_eval_episodes=args.episodes, deterministic=True, return_episode_rewards=True
-    )
-    returns = [float(r) for r in returns]
-    print(
-        json.dumps(
-            {
-                "seed": args.seed,
-                "steps": args.steps,
-                "net": net,
-                "seconds": seconds,
-                "cpu_seconds": cpu_seconds,
-                "build_seconds": build_seconds,
-                "mean_return": float(np.mean(returns)),
-                "std_return": float(np.std(returns)),
-                "returns": returns,
-                "threads": torch.get_num_threads(),
-                "python": platform.python_version(),
-                "torch": torch.__version__,
-                "stable_baselines3": stable_baselines3.__version__,
-                "gymnasium": gym.__version__,
-                "numpy": np.__version__,
-            }
+    def build_model():
+        env = gym.make(ENV_ID)
+        n_actions = env.action_space.shape[0]
+        return TD3(
+            "MlpPolicy",
+            env,
+            learning_rate=1e-3,
+            buffer_size=200_000,
+            learning_starts=10_000,
+            gamma=0.98,
+            train_freq=(1, "episode"),
+            gradient_steps=-1,
+            action_noise=NormalActionNoise(mean=np.zeros(n_actions), sigma=0.1 * np.ones(n_actions)),
+            policy_kwargs=dict(net_arch=net),
+            seed=args.seed,
+            device="cpu",
+            verbose=0,
         )
-    )
+
+    record = {"seed": args.seed, "steps": args.steps, "net": net}
+    sb3_timing.time_and_evaluate(ENV_ID, build_model, args.steps, args.episodes, record)
     return 0
 
 
