@@ -185,22 +185,41 @@ pub struct EpisodeResults {
     pub success_rate: Option<f64>,
 }
 
-/// `episodes` whole episodes of `policy`, episode k from the reset seeded `first_seed + k`.
+/// `episodes` whole episodes of `policy`, episode k from the reset seeded `first_seed + k`
+/// (the policy's generator reseeded alike). Nothing is recorded per step, so the training
+/// loop's periodic evaluations ([`crate::train::evaluate`]) cost no allocation per step.
 pub fn run_episodes(
     env: &mut dyn Env,
     policy: &mut dyn Policy,
     episodes: usize,
     first_seed: u64,
 ) -> Result<EpisodeResults, EnvError> {
+    let space = env.action_space().clone();
+    let mut action = vec![0.0; space.dim()];
+    let mut obs = Vec::new();
     let mut returns = Vec::with_capacity(episodes);
     let mut lengths = Vec::with_capacity(episodes);
     let mut successes = Vec::new();
     for k in 0..episodes as u64 {
         let seed = Some(first_seed.wrapping_add(k));
-        let episode = rollout(env, policy, usize::MAX, seed, &crate::env::ResetOptions::default())?;
-        returns.push(episode.total_reward());
-        lengths.push(episode.steps.len());
-        successes.extend(episode.is_success());
+        let (first, _) = env.reset(seed, &crate::env::ResetOptions::default())?;
+        obs.clear();
+        obs.extend_from_slice(first);
+        policy.reset(seed);
+        let (mut total, mut length) = (0.0, 0);
+        loop {
+            policy.act(&obs, env.state(), &mut action)?;
+            let step = env.step(to_env_action(&space, &action))?;
+            total += step.reward;
+            length += 1;
+            obs.copy_from_slice(step.obs);
+            if step.terminated || step.truncated {
+                successes.extend(step.info.is_success);
+                break;
+            }
+        }
+        returns.push(total);
+        lengths.push(length);
     }
     let success_rate = (!successes.is_empty())
         .then(|| successes.iter().filter(|s| **s).count() as f64 / successes.len() as f64);

@@ -238,34 +238,15 @@ pub struct TrainSummary {
     pub q_overestimate: Option<QOverestimate>,
 }
 
-/// Mean and standard deviation of `episodes` deterministic episodes of `policy`, each from a
-/// reset seeded with `seed + k`.
+/// The returns of `episodes` deterministic episodes of `policy`, each from a reset seeded with
+/// `seed + k` ([`crate::agent::run_episodes`]; [`mean_std`] summarizes them).
 pub fn evaluate(
     env: &mut dyn Env,
     policy: &mut dyn Policy,
     episodes: usize,
     seed: u64,
 ) -> Result<Vec<f64>, EnvError> {
-    let space = env.action_space().clone();
-    let mut action = vec![0.0; space.dim()];
-    let mut returns = Vec::with_capacity(episodes);
-    for k in 0..episodes {
-        let (obs, _) = env.reset(Some(seed.wrapping_add(k as u64)), &ResetOptions::default())?;
-        let mut obs = obs.to_vec();
-        policy.reset(Some(seed.wrapping_add(k as u64)));
-        let mut total = 0.0;
-        loop {
-            policy.act(&obs, env.state(), &mut action)?;
-            let step = env.step(to_env_action(&space, &action))?;
-            total += step.reward;
-            obs.copy_from_slice(step.obs);
-            if step.terminated || step.truncated {
-                break;
-            }
-        }
-        returns.push(total);
-    }
-    Ok(returns)
+    Ok(crate::agent::run_episodes(env, policy, episodes, seed)?.returns)
 }
 
 /// Mean and (population) standard deviation.
