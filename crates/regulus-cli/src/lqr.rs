@@ -1,7 +1,7 @@
 //! `regulus lqr`: design an LQR for an env's plant and print K, P, the closed-loop
 //! eigenvalues and the Riccati residual.
 
-use crate::simulate::build_env;
+use crate::env_file::build_env;
 use anyhow::Result;
 use nalgebra::DMatrix;
 use regulus::control::{Design, Lqr};
@@ -38,19 +38,10 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
-/// The design the flags ask for, for an env with control interval `env_dt`.
-pub fn design(discrete: bool, dt: Option<f64>, env_dt: f64) -> Design {
-    if discrete {
-        Design::Discrete { dt: dt.unwrap_or(env_dt) }
-    } else {
-        Design::Continuous
-    }
-}
-
 /// Runs `regulus lqr`.
 pub fn run(args: &LqrArgs) -> Result<()> {
     let env = build_env(&args.env, args.config.as_ref())?;
-    let design = design(args.discrete, args.dt, env.dt());
+    let design = Design::choose(args.discrete, args.dt, env.dt());
     let lqr = Lqr::for_env(env.as_ref(), args.q.as_deref(), args.r.as_deref(), design)?;
     let sampled = lqr.sampled_spectral_radius(args.dt.unwrap_or(env.dt()));
     let eig: Vec<[f64; 2]> = lqr.closed_loop_eigenvalues().iter().map(|l| [l.re, l.im]).collect();

@@ -1,7 +1,7 @@
 //! The `regulus` command: parses flags and config files, calls the library, prints results.
 
+mod env_file;
 mod envs;
-mod files;
 mod lqr;
 mod plot;
 mod plot_robot;

@@ -1,12 +1,11 @@
 //! Plots with plotters, in the style of thesis Figs. 18–20: one panel per state variable and
 //! one for the action, over time.
 
-use crate::files;
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use regulus::agent::Trajectory;
 use regulus::env::Env;
+use regulus::policy::Trajectory;
 use regulus::study::figure::{self, Figure};
 use std::path::Path;
 use std::sync::Once;
@@ -56,7 +55,7 @@ pub fn panels(path: &Path, title: &str, x_label: &str, panels: &[Panel<'_>]) -> 
 pub fn draw_figure(path: &Path, fig: &Figure) -> Result<()> {
     register_font();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let temp = files::temp_path(path);
+    let temp = regulus::files::temp_sibling(path);
     let height = 60 + 220 * fig.panels.len() as u32;
     match ext.as_deref() {
         Some("png") => {
@@ -71,7 +70,8 @@ pub fn draw_figure(path: &Path, fig: &Figure) -> Result<()> {
         }
         _ => bail!("cannot tell the plot format of {}: use a .png or .svg file name", path.display()),
     }
-    files::commit(&temp, path)
+    regulus::files::commit(&temp, path)
+        .with_context(|| format!("could not move the output into {}", path.display()))
 }
 
 /// y as drawn: log10 on a log axis, where non-positive values have no place (None).

@@ -8,14 +8,13 @@
 //! that runs through an obstacle of the rebuilt arena was recorded with another map, and is
 //! refused rather than drawn wrong.
 
-use crate::files;
 use crate::plot::register_font;
-use anyhow::{anyhow, bail, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use regulus::agent::Trajectory;
 use regulus::env::robot::{Arena, RobotNav};
 use regulus::env::Env;
+use regulus::policy::Trajectory;
 use std::path::Path;
 
 /// Steps at which [`episode_with_config`] draws the laser rays (evenly spread, first and last included).
@@ -94,7 +93,7 @@ impl Picture {
 fn render(path: &Path, picture: &Picture) -> Result<()> {
     register_font();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    let temp = files::temp_path(path);
+    let temp = regulus::files::temp_sibling(path);
     let size = picture.size();
     match ext.as_deref() {
         Some("png") => {
@@ -109,7 +108,8 @@ fn render(path: &Path, picture: &Picture) -> Result<()> {
         }
         _ => bail!("cannot tell the plot format of {}: use a .png or .svg file name", path.display()),
     }
-    files::commit(&temp, path)
+    regulus::files::commit(&temp, path)
+        .with_context(|| format!("could not move the output into {}", path.display()))
 }
 
 /// What an episode plot shows, rebuilt from the env and the trajectory.

@@ -1,13 +1,14 @@
 //! `regulus reproduce`: every experiment of the thesis and the survey's comparison, trained in
 //! parallel, with `REPORT.md`, the data and the figures in one directory.
 
-use crate::{plot, train::preset_path};
+use crate::plot;
 use anyhow::{bail, Context, Result};
 use regulus::study::reproduce::estimate::{self, Estimate};
 use regulus::study::reproduce::plan::{Budget, Study};
 use regulus::study::reproduce::runner::{JobEvent, PresetSource};
 use regulus::study::reproduce::{jobs, reproduce, ReproduceEvent, ReproduceOptions};
 use regulus::study::verdict::Verdict;
+use regulus::train::presets;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -56,8 +57,7 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
         None => Study::ALL.to_vec(),
     };
     let options = ReproduceOptions { budget, workers, resume: args.resume, first_seed: args.seed, studies };
-    let presets =
-        |env: &str, agent: &str| preset_path(env, agent).and_then(|p| std::fs::read_to_string(p).ok());
+    let presets = |env: &str, agent: &str| presets::find(env, agent).map(|p| p.text);
     if args.plan {
         return print_plan(&options, &presets);
     }

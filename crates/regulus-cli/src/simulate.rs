@@ -1,11 +1,12 @@
 //! `regulus simulate`: run a policy in an env, write the trajectory as CSV and a plot.
 
-use crate::{files, plot};
+use crate::env_file::build_env;
+use crate::plot;
 use anyhow::{bail, Context, Result};
-use regulus::agent::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
 use regulus::control::hybrid::{HybridPolicy, LinearityFactor};
 use regulus::control::{Lqr, LqrPolicy};
-use regulus::env::{make_with_config, Env, ResetOptions};
+use regulus::env::{Env, ResetOptions};
+use regulus::policy::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -47,22 +48,12 @@ pub struct SimulateArgs {
     plot: Option<PathBuf>,
 }
 
-/// Builds the env of `--env` with the overrides of `--config`.
-pub fn build_env(id: &str, config: Option<&PathBuf>) -> Result<Box<dyn Env>> {
-    let text = match config {
-        Some(path) => std::fs::read_to_string(path)
-            .with_context(|| format!("could not read the config file {}", path.display()))?,
-        None => String::new(),
-    };
-    Ok(make_with_config(id, &text)?)
-}
-
 fn build_policy(name: &str, env: &dyn Env, seed: u64, discrete: bool) -> Result<Box<dyn Policy>> {
     match name {
         "zero" => Ok(Box::new(ZeroPolicy)),
         "random" => Ok(Box::new(RandomPolicy::new(env.action_space().clone(), seed))),
         "lqr" => {
-            let design = crate::lqr::design(discrete, None, env.dt());
+            let design = regulus::control::Design::choose(discrete, None, env.dt());
             let lqr = Lqr::for_env(env, None, None, design)?;
             let radius = lqr.sampled_spectral_radius(env.dt());
             if radius >= 1.0 {
@@ -147,7 +138,8 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let options = ResetOptions { state: args.init.clone() };
     let trajectory = rollout(env.as_mut(), policy.as_mut(), steps, Some(args.seed), &options)?;
     if let Some(path) = &args.out {
-        files::write_atomic(path, trajectory_csv(env.as_ref(), &trajectory).as_bytes())?;
+        regulus::files::write_atomic(path, trajectory_csv(env.as_ref(), &trajectory).as_bytes())
+            .with_context(|| format!("could not write {} (is its directory writable?)", path.display()))?;
         eprintln!("wrote {}", path.display());
     }
     if let Some(path) = &args.plot {

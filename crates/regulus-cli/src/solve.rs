@@ -13,16 +13,10 @@
 //! The formatting functions below take plain data, not library types, so they are unit-tested
 //! on their own.
 
-use std::path::Path;
-
-use anyhow::{bail, Context, Result};
-use regulus::mdp::graph::GraphMdp;
-use regulus::mdp::gridworld::{arrow, Cell, Gridworld, GridworldConfig};
-use regulus::mdp::lp::solve_lp;
-use regulus::mdp::policy_iteration::{policy_iteration, PolicyIterationConfig};
-use regulus::mdp::tabular::{q_learning, sarsa, Exploration, TabularConfig};
-use regulus::mdp::value_iteration::{value_iteration, ValueIterationConfig};
-use regulus::mdp::{Mdp, Solution};
+use anyhow::{Context, Result};
+use regulus::mdp::gridworld::{arrow, Cell, Gridworld};
+use regulus::mdp::problem::{self, Outcome, Problem, ProblemOptions, SolveOptions};
+use regulus::mdp::Solution;
 use serde_json::{json, Value};
 
 /// Solve a finite MDP and print its values and policy.
@@ -90,24 +84,14 @@ pub enum Method {
     Sarsa,
 }
 
-impl Method {
-    fn cli_name(self) -> &'static str {
-        match self {
-            Method::Vi => "vi",
-            Method::Pi => "pi",
-            Method::Lp => "lp",
-            Method::QLearning => "q-learning",
-            Method::Sarsa => "sarsa",
-        }
-    }
-
-    fn title(self) -> &'static str {
-        match self {
-            Method::Vi => "Value iteration",
-            Method::Pi => "Policy iteration",
-            Method::Lp => "Linear program",
-            Method::QLearning => "Q-learning",
-            Method::Sarsa => "SARSA",
+impl From<Method> for problem::Method {
+    fn from(m: Method) -> Self {
+        match m {
+            Method::Vi => problem::Method::ValueIteration,
+            Method::Pi => problem::Method::PolicyIteration,
+            Method::Lp => problem::Method::LinearProgram,
+            Method::QLearning => problem::Method::QLearning,
+            Method::Sarsa => problem::Method::Sarsa,
         }
     }
 }
@@ -121,33 +105,18 @@ pub enum ExplorationKind {
     Boltzmann,
 }
 
-/// The problem being solved.
-enum Problem {
-    Grid(Gridworld),
-    Graph(GraphMdp),
-}
-
-impl Problem {
-    fn mdp(&self) -> &Mdp {
-        match self {
-            Problem::Grid(g) => g.mdp(),
-            Problem::Graph(g) => g.mdp(),
-        }
-    }
-}
-
-/// What a solver run produced, whatever the solver.
-struct Outcome {
-    solution: Solution,
-    /// Sweeps, rounds or episodes (none for the LP).
-    iterations: Option<usize>,
-    converged: Option<bool>,
-}
-
 /// Runs `regulus solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
-    let problem = load(args)?;
-    let outcome = solve(args, problem.mdp())?;
+    let options = ProblemOptions { gamma: args.gamma, noise: args.noise, living_reward: args.living_reward };
+    let problem = Problem::load(&args.mdp, &options).with_context(|| format!("--mdp {}", args.mdp))?;
+    let method = problem::Method::from(args.method);
+    let exploration = match args.exploration {
+        ExplorationKind::EpsilonGreedy => problem::ExplorationKind::EpsilonGreedy,
+        ExplorationKind::Boltzmann => problem::ExplorationKind::Boltzmann,
+    };
+    let solve_options =
+        SolveOptions { iterations: args.iterations, epsilon: args.epsilon, exploration, seed: args.seed };
+    let outcome: Outcome = problem::solve(problem.mdp(), method, &solve_options)?;
     if args.json {
         let value = match &problem {
             Problem::Grid(g) => {
@@ -173,7 +142,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         };
         let mut value = value;
         value["mdp"] = json!(args.mdp);
-        value["method"] = json!(args.method.cli_name());
+        value["method"] = json!(method.name());
         value["gamma"] = json!(problem.mdp().gamma());
         value["converged"] = json!(outcome.converged);
         println!("{}", serde_json::to_string_pretty(&value)?);
@@ -183,7 +152,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let gamma = problem.mdp().gamma();
     let after = match (outcome.iterations, args.method, outcome.converged) {
         (None, _, _) => "optimal values".to_string(),
-        (Some(k), Method::QLearning | Method::Sarsa, _) => format!("values after {k} episodes"),
+        (Some(k), _, _) if method.is_tabular_learning() => format!("values after {k} episodes"),
         (Some(k), Method::Pi, Some(true)) => format!("values after {k} rounds (converged)"),
         (Some(k), Method::Pi, _) => format!("values after {k} rounds"),
         (Some(k), _, Some(true)) if args.iterations.is_none() => {
@@ -195,7 +164,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         Problem::Grid(g) => {
             println!(
                 "{} on {}: noise = {}, γ = {}: {after}\n",
-                args.method.title(),
+                method.title(),
                 args.mdp,
                 g.config().noise,
                 gamma
@@ -205,7 +174,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             print!("{}", format_grid(&policy_labels(g, &outcome.solution)));
         }
         Problem::Graph(g) => {
-            println!("{} on {}: γ = {gamma}: {after}\n", args.method.title(), args.mdp);
+            println!("{} on {}: γ = {gamma}: {after}\n", method.title(), args.mdp);
             let mdp = g.mdp();
             let rows: Vec<(String, f64, Option<String>)> = (0..mdp.n_states())
                 .map(|s| {
@@ -222,117 +191,6 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn load(args: &SolveArgs) -> Result<Problem> {
-    let grid_from = |mut config: GridworldConfig| -> Result<Problem> {
-        if let Some(noise) = args.noise {
-            config.noise = noise;
-        }
-        if let Some(gamma) = args.gamma {
-            config.gamma = gamma;
-        }
-        if let Some(r) = args.living_reward {
-            config.living_reward = r;
-        }
-        Ok(Problem::Grid(Gridworld::new(&config)?))
-    };
-    if args.mdp == "gridworld" {
-        return grid_from(GridworldConfig::default());
-    }
-    let path = Path::new(&args.mdp);
-    if !path.exists() {
-        bail!(
-            "--mdp {}: no such file; give `gridworld` or a .csv/.toml graph MDP or a .toml/.txt gridworld",
-            args.mdp
-        );
-    }
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", args.mdp))?;
-    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    let is_grid = match extension {
-        "txt" | "map" => true,
-        "toml" => {
-            let table: toml::Table =
-                text.parse().with_context(|| format!("{} is not valid TOML", args.mdp))?;
-            match (table.contains_key("map"), table.contains_key("matrix")) {
-                (true, false) => true,
-                (false, true) => false,
-                _ => {
-                    bail!("{}: a TOML MDP has either `map` (a gridworld) or `matrix` (a graph MDP)", args.mdp)
-                }
-            }
-        }
-        "csv" => false,
-        _ => bail!(
-            "--mdp {}: unknown file type; use .csv or .toml for a graph MDP, .toml or .txt for a gridworld",
-            args.mdp
-        ),
-    };
-    if is_grid {
-        let config = if extension == "toml" {
-            toml::from_str::<GridworldConfig>(&text).with_context(|| format!("reading {}", args.mdp))?
-        } else {
-            GridworldConfig { map: text, ..Default::default() }
-        };
-        return grid_from(config);
-    }
-    if args.noise.is_some() || args.living_reward.is_some() {
-        bail!("--noise and --living-reward apply to gridworlds only: a graph MDP is deterministic and its rewards are the matrix entries");
-    }
-    let mut graph = GraphMdp::from_path(path)?;
-    if let Some(gamma) = args.gamma {
-        graph = graph.with_gamma(gamma)?;
-    }
-    Ok(Problem::Graph(graph))
-}
-
-fn solve(args: &SolveArgs, mdp: &Mdp) -> Result<Outcome> {
-    Ok(match args.method {
-        Method::Vi => {
-            let r = value_iteration(
-                mdp,
-                &ValueIterationConfig {
-                    epsilon: args.epsilon,
-                    sweeps: args.iterations,
-                    ..Default::default()
-                },
-            )?;
-            Outcome { solution: r.solution, iterations: Some(r.iterations), converged: Some(r.converged) }
-        }
-        Method::Pi => {
-            let mut config = PolicyIterationConfig::default();
-            if let Some(k) = args.iterations {
-                config.max_iterations = k;
-            }
-            let r = policy_iteration(mdp, &config)?;
-            Outcome { solution: r.solution, iterations: Some(r.iterations), converged: Some(r.converged) }
-        }
-        Method::Lp => {
-            if args.iterations.is_some() {
-                bail!("--iterations does not apply to --method lp (the simplex runs to the optimum); use it with vi, pi, q-learning or sarsa");
-            }
-            Outcome { solution: solve_lp(mdp)?, iterations: None, converged: Some(true) }
-        }
-        Method::QLearning | Method::Sarsa => {
-            let mut config = TabularConfig { seed: args.seed, ..Default::default() };
-            if let Some(k) = args.iterations {
-                config.episodes = k;
-            }
-            if args.exploration == ExplorationKind::Boltzmann {
-                config.exploration = Exploration::Boltzmann {
-                    start_temperature: 1.0,
-                    end_temperature: 0.005,
-                    decay_episodes: 3000,
-                };
-            }
-            let r = if args.method == Method::QLearning {
-                q_learning(mdp, &config)?
-            } else {
-                sarsa(mdp, &config)?
-            };
-            Outcome { solution: r.solution, iterations: Some(config.episodes), converged: None }
-        }
-    })
 }
 
 /// The policy grid as the slides draw it (arrows; exits show their reward), top row first.

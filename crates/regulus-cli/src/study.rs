@@ -1,7 +1,7 @@
 //! `regulus study`: the seed documents' experiments that already have a library
 //! implementation, each writing CSV data and plots into an output directory.
 
-use crate::{files, plot};
+use crate::plot;
 use anyhow::{Context, Result};
 use regulus::mdp::graph::GraphMdp;
 use regulus::study::dp_vs_dqn::{run, DpVsDqnConfig};
@@ -37,12 +37,20 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
     let config = DpVsDqnConfig { episodes: args.episodes, seed: args.seed, ..DpVsDqnConfig::default() };
     let result = run(graph.mdp(), &config)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
-    files::write_atomic(&args.out.join("dp_vs_dqn.csv"), result.episodes_csv().as_bytes())?;
+    regulus::files::write_atomic(&args.out.join("dp_vs_dqn.csv"), result.episodes_csv().as_bytes())
+        .with_context(|| {
+            format!(
+                "could not write {} (is its directory writable?)",
+                args.out.join("dp_vs_dqn.csv").display()
+            )
+        })?;
     let mut values = String::from("state,v_star,max_q\n");
     for (s, (v, q)) in result.optimal_values.iter().zip(&result.learned_values).enumerate() {
         let _ = writeln!(values, "{},{v},{q}", graph.name(s));
     }
-    files::write_atomic(&args.out.join("values.csv"), values.as_bytes())?;
+    regulus::files::write_atomic(&args.out.join("values.csv"), values.as_bytes()).with_context(|| {
+        format!("could not write {} (is its directory writable?)", args.out.join("values.csv").display())
+    })?;
     plot::draw_figure(&args.out.join("dp_vs_dqn.png"), &result.figure("dp_vs_dqn.png"))?;
     let names = |p: &[usize]| p.iter().map(|&s| graph.name(s).to_string()).collect::<Vec<_>>().join(" → ");
     println!(

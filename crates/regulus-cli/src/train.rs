@@ -2,13 +2,14 @@
 
 use crate::plot;
 use anyhow::{bail, Context, Result};
-use regulus::agent::{run_episodes, EpisodeResults};
+use regulus::policy::{run_episodes, EpisodeResults};
 use regulus::train::overrides::resolve_config;
+use regulus::train::presets::{self, PresetOrigin};
 use regulus::train::run::{self, TrainConfig};
 use regulus::train::{mean_std, Progress};
 use serde_json::json;
 use std::ops::ControlFlow;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Flags of `regulus train`.
 #[derive(clap::Args)]
@@ -42,35 +43,31 @@ pub struct TrainArgs {
     quiet: bool,
 }
 
-/// Where presets live: `configs/` next to the working directory or the repository's.
-pub(crate) fn preset_path(env: &str, agent: &str) -> Option<PathBuf> {
-    let name = format!("{env}.{agent}.toml");
-    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
-    [PathBuf::from("configs"), repo].into_iter().map(|d| d.join(&name)).find(|p| p.exists())
-}
-
 fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
     let (env, agent) = match (&args.env, &args.agent) {
         (Some(e), Some(a)) => (e.clone(), a.clone()),
         _ if args.config.is_some() => (String::new(), String::new()),
         _ => bail!("give --env and --agent (or --config FILE, or --resume DIR)"),
     };
-    let path = match &args.config {
-        Some(p) => Some(p.clone()),
-        None => {
-            let preset = preset_path(&env, &agent);
-            match &preset {
-                Some(p) => eprintln!("using the preset {}", p.display()),
-                None => eprintln!("no preset for {env} with {agent}: using the agent's defaults"),
-            }
-            preset
-        }
-    };
-    let preset = match &path {
+    let (preset, source) = match &args.config {
         Some(p) => {
-            Some(std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?)
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
+            (Some(text), Some(format!("the config {}", p.display())))
         }
-        None => None,
+        None => match presets::find(&env, &agent) {
+            Some(preset) => {
+                match &preset.origin {
+                    PresetOrigin::File(path) => eprintln!("using the preset {}", path.display()),
+                    PresetOrigin::BuiltIn => eprintln!("using the built-in preset {}", preset.name),
+                }
+                (Some(preset.text), Some(format!("the preset {}", preset.name)))
+            }
+            None => {
+                eprintln!("no preset for {env} with {agent}: using the agent's defaults");
+                (None, None)
+            }
+        },
     };
     let mut overrides = Vec::new();
     if let Some(steps) = args.steps {
@@ -81,8 +78,8 @@ fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
     }
     overrides.extend(args.set.iter().cloned());
     let config = resolve_config(preset.as_deref(), &env, &agent, &overrides);
-    config.with_context(|| match &path {
-        Some(p) => format!("the config {} with the command's overrides", p.display()),
+    config.with_context(|| match &source {
+        Some(what) => format!("{what} with the command's overrides"),
         None => "the command's settings".to_string(),
     })
 }
@@ -176,7 +173,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let mean_length = lengths.iter().sum::<usize>() as f64 / lengths.len() as f64;
     if args.json {
         let mut v = json!({
-            "env": config.env, "agent": config.agent, "mean_return": mean, "std_return": std,
+            "env": config.env, "agent": config.agent.name(), "mean_return": mean, "std_return": std,
             "returns": returns, "lengths": lengths, "mean_length": mean_length,
         });
         if let Some(rate) = success_rate {
@@ -188,7 +185,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             success_rate.map(|r| format!(", goal reached in {:.0} %", 100.0 * r)).unwrap_or_default();
         println!(
             "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes of {mean_length:.1} steps on average{success}",
-            config.agent,
+            config.agent.name(),
             config.env,
             returns.len()
         );

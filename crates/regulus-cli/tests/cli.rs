@@ -75,6 +75,8 @@ fn simulate_writes_the_documented_csv_and_a_plot() {
 
 #[test]
 fn simulate_lqr_balances_and_gym_ids_use_gymnasium_state_names() {
+    let dir = temp_dir("gym");
+    let lqr_csv = dir.join("lqr.csv");
     let o = regulus(&[
         "simulate",
         "--env",
@@ -84,10 +86,21 @@ fn simulate_lqr_balances_and_gym_ids_use_gymnasium_state_names() {
         "--discrete",
         "--init",
         "0.3,0",
+        "--out",
+        lqr_csv.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("truncated"), "{}", stdout(&o));
-    let dir = temp_dir("gym");
+    // The LQR brings the pole from 0.3 rad to within 0.01 rad of upright in the 2.5 s horizon
+    // (a pole left alone falls).
+    let text = std::fs::read_to_string(&lqr_csv).unwrap();
+    assert_eq!(text.lines().count(), 101, "a header and the whole horizon");
+    let last: Vec<&str> = text.lines().last().unwrap().split(',').collect();
+    let (theta, theta_dot): (f64, f64) = (last[2].parse().unwrap(), last[3].parse().unwrap());
+    assert!(
+        theta.abs() < 1e-2 && theta_dot.abs() < 1e-2,
+        "the LQR from 0.3 rad ended at θ = {theta}, θ̇ = {theta_dot}"
+    );
     let csv = dir.join("p.csv");
     let o = regulus(&[
         "simulate",
@@ -222,7 +235,12 @@ fn eval_reports_lengths_and_the_success_rate_on_goal_tasks_only() {
         if env == "robot-nav" {
             assert!(lengths.iter().all(|&l| (1..=500).contains(&l)), "{v}");
             let rate = v["success_rate"].as_f64().expect("robot-nav reports success_rate");
-            assert!((0.0..=1.0).contains(&rate));
+            // A share of 3 episodes, and only episodes that ended before the time limit can
+            // have reached the goal.
+            let reached = rate * 3.0;
+            assert!((reached - reached.round()).abs() < 1e-9, "{v}");
+            let ended_early = lengths.iter().filter(|&&l| l < 500).count();
+            assert!(reached.round() as usize <= ended_early, "{v}");
         } else {
             // pendulum-balance never terminates: every episode runs its 100-step horizon.
             assert_eq!(lengths, [100, 100, 100], "{v}");

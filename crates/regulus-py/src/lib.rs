@@ -6,8 +6,8 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArra
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use regulus::agent::to_env_action;
 use regulus::env::{make_with_config, registered, Action, ResetOptions, Space, VecEnv as RustVecEnv};
+use regulus::policy::to_env_action;
 use std::ops::ControlFlow;
 
 fn value_error(e: impl std::fmt::Display) -> PyErr {
@@ -271,43 +271,28 @@ fn lqr<'py>(
     PyArray2::from_vec2(py, &rows).map_err(value_error)
 }
 
-/// Solves the slides' gridworld (`mdp = "gridworld"`) or a graph MDP file with `method`
-/// ("vi", "pi", "lp"); returns (values, policy) with one entry per state (policy: action
-/// name or None).
+/// Solves a finite MDP: the slides' gridworld (`mdp = "gridworld"`) or a file (a gridworld
+/// `.txt`/`.toml` map, a graph MDP `.csv`/`.toml`), by `method` ("vi", "pi", "lp",
+/// "q-learning", "sarsa"), as `regulus solve` does; returns (values, policy) with one entry
+/// per state (policy: action name or None at terminal states).
 #[pyfunction]
-#[pyo3(signature = (mdp = "gridworld", method = "vi", gamma = None, noise = None))]
+#[pyo3(signature = (mdp = "gridworld", method = "vi", gamma = None, noise = None, living_reward = None, iterations = None, seed = 0))]
+#[allow(clippy::too_many_arguments)]
 fn solve(
     mdp: &str,
     method: &str,
     gamma: Option<f64>,
     noise: Option<f64>,
+    living_reward: Option<f64>,
+    iterations: Option<usize>,
+    seed: u64,
 ) -> PyResult<(Vec<f64>, Vec<Option<String>>)> {
-    use regulus::mdp::gridworld::{Gridworld, GridworldConfig};
-    use regulus::mdp::{graph::GraphMdp, lp, policy_iteration, value_iteration};
-    let model = if mdp == "gridworld" {
-        let mut cfg = GridworldConfig::default();
-        if let Some(g) = gamma {
-            cfg.gamma = g;
-        }
-        if let Some(n) = noise {
-            cfg.noise = n;
-        }
-        Gridworld::new(&cfg).map_err(value_error)?.into_mdp()
-    } else {
-        let g = GraphMdp::from_path(std::path::Path::new(mdp)).map_err(value_error)?;
-        match gamma {
-            Some(gm) => g.with_gamma(gm).map_err(value_error)?.into_mdp(),
-            None => g.into_mdp(),
-        }
-    };
-    let solution = match method {
-        "vi" => value_iteration::value_iteration(&model, &Default::default()).map_err(value_error)?.solution,
-        "pi" => {
-            policy_iteration::policy_iteration(&model, &Default::default()).map_err(value_error)?.solution
-        }
-        "lp" => lp::solve_lp(&model).map_err(value_error)?,
-        other => return Err(value_error(format!("unknown method `{other}`; use vi, pi or lp"))),
-    };
+    use regulus::mdp::problem::{self, Problem, ProblemOptions, SolveOptions};
+    let method: problem::Method = method.parse().map_err(value_error)?;
+    let problem = Problem::load(mdp, &ProblemOptions { gamma, noise, living_reward }).map_err(value_error)?;
+    let options = SolveOptions { iterations, seed, ..SolveOptions::default() };
+    let solution = problem::solve(problem.mdp(), method, &options).map_err(value_error)?.solution;
+    let model = problem.mdp();
     let policy = (0..model.n_states())
         .map(|s| solution.policy[s].map(|a| model.action_name(s, a).to_string()))
         .collect();
@@ -366,7 +351,7 @@ fn train(
 /// A trained policy loaded from a run directory.
 #[pyclass(module = "regulus._core", unsendable)]
 struct Policy {
-    policy: Box<dyn regulus::agent::Policy>,
+    policy: Box<dyn regulus::policy::Policy>,
     space: Space,
     action: Vec<f64>,
     env_id: String,

@@ -112,6 +112,24 @@ def test_solve_gridworld():
     assert max(values) == pytest.approx(1.0)
 
 
+def test_solve_offers_the_cli_methods():
+    # The same loader and methods as `regulus solve`: exact ones agree, the learners run with
+    # their episode count and seed, the gridworld settings apply, and bad names are explained.
+    exact, _ = regulus.solve("gridworld", "vi")
+    pi, _ = regulus.solve("gridworld", "pi")
+    assert np.allclose(exact, pi, atol=1e-8)
+    learned, policy = regulus.solve("gridworld", "q-learning", iterations=3000, seed=1)
+    again, _ = regulus.solve("gridworld", "q-learning", iterations=3000, seed=1)
+    assert learned == again and len(learned) == len(exact) and len(policy) == len(exact)
+    assert len(regulus.solve("gridworld", "sarsa", iterations=500)[0]) == len(exact)
+    costly, _ = regulus.solve("gridworld", "vi", living_reward=-0.5)
+    assert sum(costly) < sum(exact)
+    with pytest.raises(ValueError, match="q-learning"):
+        regulus.solve("gridworld", "dp")
+    with pytest.raises(ValueError, match="linear program"):
+        regulus.solve("gridworld", "lp", iterations=3)
+
+
 def test_train_load_and_predict(tmp_path):
     seen = []
     summary = regulus.train(

@@ -173,14 +173,14 @@ fn td3_update_macs(b: usize, obs: usize, act: usize, h1: usize, h2: usize) -> f6
     every + delayed / 2.0
 }
 
-/// One `Agent::update` of the library's TD3 on Pendulum-v1-shaped data (3 observations, 1
+/// One `OffPolicyAgent::update` of the library's TD3 on Pendulum-v1-shaped data (3 observations, 1
 /// action) at the two settings the benchmarks compare: SB3's [400, 300] at batch 256 and
 /// RLtools' [64, 64] at batch 100. Throughput is in FLOP (2 per multiply-add of the products;
 /// Adam, sampling and the rest count nothing), so criterion's `elem/s` reads as FLOP/s; the
 /// `sgemm` group beside it gives `matrixmultiply`'s plain 256³ product in the same run.
 fn td3_agent(c: &mut Criterion) {
     use regulus::agent::td3::{Td3, Td3Config};
-    use regulus::agent::Agent;
+    use regulus::agent::OffPolicyAgent;
     use regulus::replay::ReplayConfig;
 
     let mut g = c.benchmark_group("td3_agent_update");

@@ -15,12 +15,13 @@
 //!     [--gamma G]
 //! ```
 //!
-//! Prints one line of JSON: wall and CPU seconds of `train::train`, the heap allocations it
+//! Prints one line of JSON: wall and CPU seconds of `train::off_policy::train`, the heap allocations it
 //! made, the evaluations (step, mean return) and a final evaluation of 10 deterministic
 //! episodes (outside the timing).
 
+use regulus::train::off_policy::train;
 use regulus::train::run::TrainConfig;
-use regulus::train::{evaluate, mean_std, train, LoopState};
+use regulus::train::{evaluate, mean_std, LoopState};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -113,7 +114,7 @@ action_noise = {{ kind = "gaussian", sigma = 0.1 }}
     let config = TrainConfig::from_toml(&toml).expect("the RLtools config is valid");
     let mut env = config.make_env().expect("Pendulum-v1 is registered");
     let mut eval_env = config.make_env().expect("Pendulum-v1 is registered");
-    let mut agent = config.make_agent(env.as_ref()).expect("TD3 builds");
+    let mut agent = config.make_off_policy_agent(env.as_ref()).expect("TD3 builds");
     let mut replay = config
         .replay
         .build(config.loop_config.buffer_size, env.observation_space().dim(), env.action_space().dim())

@@ -5,7 +5,7 @@
 //!
 //! One model of the physics serves everything: a [`plant`] is a continuous-time model
 //! ẋ = f(x, u); a task puts a cost, an initial-state distribution and a termination rule on it;
-//! an [`env`] is plant + integrator + task with Gymnasium semantics. The same plant is
+//! an [`env`](mod@env) is plant + integrator + task with Gymnasium semantics. The same plant is
 //! linearized for the LQR in [`control`]. Small finite problems live in [`mdp`].
 //!
 //! ## Angle convention (all plants)
@@ -17,9 +17,11 @@
 pub mod agent;
 pub mod control;
 pub mod env;
+pub mod files;
 pub mod mdp;
 pub mod nn;
 pub mod plant;
+pub mod policy;
 pub mod replay;
 pub mod study;
 pub mod train;

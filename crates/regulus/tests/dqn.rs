@@ -1,7 +1,6 @@
 //! DQN and the training loop: learning with fixed seeds, bit-exact resume, run directories.
 
-use regulus::agent::dqn::DqnConfig;
-use regulus::train::run::{self, TrainConfig};
+use regulus::train::run::{self, AgentConfig, TrainConfig};
 use regulus::train::{evaluate, mean_std, Progress};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -22,7 +21,8 @@ fn cartpole_config(seed: u64, steps: u64) -> TrainConfig {
     config.loop_config.total_steps = steps;
     config.loop_config.eval_every = 2_500;
     config.loop_config.stop_return = Some(475.0);
-    config.dqn = Some(DqnConfig { hidden: vec![64, 64], ..config.dqn.unwrap() });
+    let AgentConfig::Dqn(dqn) = &mut config.agent else { panic!("the preset trains DQN") };
+    dqn.hidden = vec![64, 64];
     config
 }
 
@@ -123,8 +123,8 @@ fn balances_from(run_dir: &std::path::Path, theta0: f64) -> (bool, f64) {
     let run::TrainedRun { mut policy, mut env, .. } = run::load_policy(run_dir).unwrap();
     let start = regulus::env::ResetOptions::from_state(vec![theta0, 0.0]);
     let episode =
-        regulus::agent::rollout(env.as_mut(), policy.as_mut(), usize::MAX, Some(0), &start).unwrap();
-    let angle = |s: &regulus::agent::Transition| regulus::plant::wrap_angle(s.state[0]).abs();
+        regulus::policy::rollout(env.as_mut(), policy.as_mut(), usize::MAX, Some(0), &start).unwrap();
+    let angle = |s: &regulus::policy::Transition| regulus::plant::wrap_angle(s.state[0]).abs();
     let n = episode.steps.len();
     let tail = &episode.steps[n - n.div_ceil(10)..];
     let worst_tail = tail.iter().map(angle).fold(0.0, f64::max);

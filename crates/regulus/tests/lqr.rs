@@ -2,9 +2,9 @@
 //! (`tools/make_riccati_fixtures.py`) and in the nonlinear simulation.
 
 use nalgebra::DMatrix;
-use regulus::agent::{rollout, Policy, ZeroPolicy};
 use regulus::control::{linearize, Design, HybridPolicy, LinearityFactor, Lqr, LqrError, LqrPolicy};
 use regulus::env::{make, make_with_config, Env, EnvError, ResetOptions};
+use regulus::policy::{rollout, Policy, ZeroPolicy};
 use serde_json::Value;
 use std::path::PathBuf;
 

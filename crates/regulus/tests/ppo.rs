@@ -3,12 +3,16 @@
 
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
-use regulus::agent::ppo::{clipped_surrogate, compute_gae, orthogonal_init, Ppo, PpoConfig};
-use regulus::agent::{Agent, Policy, ZeroPolicy};
+use regulus::agent::ppo::{clipped_surrogate, Ppo, PpoConfig};
+use regulus::agent::Agent;
 use regulus::control::lqr::{Design, LqrPolicy};
 use regulus::env::{make, Env, Space, VecEnv};
+use regulus::nn::orthogonal_init;
 use regulus::nn::{Activation, Mlp, MlpSpec};
-use regulus::train::on_policy::{load_checkpoint, train_ppo};
+use regulus::policy::{Policy, ZeroPolicy};
+use regulus::replay::compute_gae;
+use regulus::train::checkpoint;
+use regulus::train::on_policy;
 use regulus::train::{create_run_dir, evaluate, mean_std, LoopConfig, LoopState, Progress, RunDir};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -114,7 +118,7 @@ fn save_then_load_gives_identical_actions() {
     let lc = LoopConfig { total_steps: 2048, eval_every: 0, checkpoint_every: 0, ..LoopConfig::default() };
     let mut state = LoopState::new(1);
     let mut quiet = |_: &Progress| ControlFlow::Continue(());
-    train_ppo(&lc, &mut envs, eval_env.as_mut(), &mut a, &mut state, None, &mut quiet).unwrap();
+    on_policy::train(&lc, &mut envs, eval_env.as_mut(), &mut a, &mut state, None, &mut quiet).unwrap();
     let mut bytes = Vec::new();
     a.save(&mut bytes).unwrap();
     let mut b = Ppo::new(config.clone(), 3, &[-1.0], &[1.0], 77).unwrap();
@@ -130,8 +134,8 @@ fn save_then_load_gives_identical_actions() {
         assert_eq!(xa, xb);
         assert!(xa[0].abs() <= 1.0);
         let of = o.map(|v| v as f32);
-        a.act_explore(&of, 0, &mut xa);
-        b.act_explore(&of, 0, &mut xb);
+        a.explore(&of, &mut xa);
+        b.explore(&of, &mut xb);
         assert_eq!(xa, xb, "the sampling generators differ");
     }
     // Without normalization in the config, the saved statistics are refused.
@@ -165,12 +169,12 @@ fn run_ppo(
     let mut agent = Ppo::new(config, 3, &[-1.0], &[1.0], 9).unwrap();
     let (run, mut state) = if resume {
         let run = RunDir { path: dir.to_path_buf() };
-        let state = load_checkpoint(&run.checkpoint(), &mut agent).unwrap();
+        let state = checkpoint::load(&run.checkpoint(), &mut agent, false).unwrap().state;
         (run, state)
     } else {
         (create_run_dir(dir).unwrap(), LoopState::new(3))
     };
-    train_ppo(&lc, &mut envs, eval_env.as_mut(), &mut agent, &mut state, Some(&run), progress).unwrap()
+    on_policy::train(&lc, &mut envs, eval_env.as_mut(), &mut agent, &mut state, Some(&run), progress).unwrap()
 }
 
 #[test]
@@ -209,7 +213,7 @@ fn a_wrong_vector_env_is_refused() {
     let mut envs = VecEnv::new((0..2).map(|_| make("pendulum-balance").unwrap()).collect()).unwrap();
     let mut eval_env = make("pendulum-balance").unwrap();
     let mut state = LoopState::new(0);
-    let err = train_ppo(
+    let err = on_policy::train(
         &LoopConfig::default(),
         &mut envs,
         eval_env.as_mut(),
@@ -243,7 +247,7 @@ fn ppo_learns_to_balance_the_pendulum() {
         VecEnv::new((0..config.n_envs).map(|_| make("pendulum-balance").unwrap()).collect()).unwrap();
     let lc = LoopConfig { total_steps: 81_920, eval_every: 0, checkpoint_every: 0, ..LoopConfig::default() };
     let mut state = LoopState::new(0);
-    train_ppo(&lc, &mut envs, eval_env.as_mut(), &mut agent, &mut state, None, &mut |_: &Progress| {
+    on_policy::train(&lc, &mut envs, eval_env.as_mut(), &mut agent, &mut state, None, &mut |_: &Progress| {
         ControlFlow::Continue(())
     })
     .unwrap();
@@ -252,25 +256,4 @@ fn ppo_learns_to_balance_the_pendulum() {
         ppo > zero + 0.8 * (lqr - zero),
         "PPO {ppo:.2}, LQR {lqr:.2}, zero action {zero:.2}: PPO should close most of the gap"
     );
-}
-
-#[test]
-fn the_presets_parse() {
-    // The [ppo] and [loop] tables of every PPO preset map onto the config structs.
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
-    let mut n = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if !path.to_string_lossy().ends_with(".ppo.toml") {
-            continue;
-        }
-        let table: toml::Table = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let ppo: PpoConfig = table["ppo"].clone().try_into().unwrap_or_else(|e| panic!("{path:?}: {e}"));
-        ppo.validate().unwrap();
-        let lc: LoopConfig = table["loop"].clone().try_into().unwrap_or_else(|e| panic!("{path:?}: {e}"));
-        lc.validate().unwrap();
-        assert_eq!(table["agent"].as_str(), Some("ppo"));
-        n += 1;
-    }
-    assert!(n >= 7, "{n} presets");
 }

@@ -8,12 +8,14 @@ use rand_pcg::Pcg64Mcg;
 use regulus::agent::dqn::{Dqn, DqnConfig};
 use regulus::agent::sac::{Sac, SacConfig};
 use regulus::agent::td3::{Td3, Td3Config};
-use regulus::agent::{discounted_return_bound, to_env_action, Agent};
+use regulus::agent::{discounted_return_bound, OffPolicyAgent};
 use regulus::env::wrappers::{DiscretizeActions, PotentialShaping, RewardTransform};
 use regulus::env::{make, registered, Env, ResetOptions, Space};
 use regulus::nn::Mlp;
+use regulus::policy::to_env_action;
 use regulus::replay::ReplayConfig;
-use regulus::train::{create_run_dir, train, LoopConfig, LoopState, Progress, QOverestimate, RunDir};
+use regulus::train::off_policy::train;
+use regulus::train::{create_run_dir, LoopConfig, LoopState, Progress, QOverestimate, RunDir};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 

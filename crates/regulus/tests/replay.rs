@@ -2,8 +2,8 @@
 //! (χ² goodness of fit, survey §3.2 eqs. 5–6), IS weights, β annealing, priority updates,
 //! bit-exact save/load and clean errors for bad files.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod common;
+use common::counting_alloc::allocations;
 
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -11,36 +11,6 @@ use regulus::replay::{
     load_replay, Batch, PrioritizedConfig, ProportionalReplay, RankReplay, ReplayBuffer, ReplayConfig,
     ReplayError, UniformReplay,
 };
-
-// --- an allocation counter, to check that sampling allocates nothing --------------------
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-/// Counts allocations per thread, so tests running in parallel do not see each other's.
-struct Counting;
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 // --- helpers ---------------------------------------------------------------------------
 

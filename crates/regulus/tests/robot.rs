@@ -1,42 +1,15 @@
 //! The mobile-robot navigation task: ray casting against hand-computed distances, collision
 //! and arrival, the shaping sum, seeded layouts, bad maps, and allocation-free stepping.
 
+mod common;
+use common::counting_alloc::allocations;
+
 use regulus::env::robot::arena::{named_map_spec, parse_map_file};
 use regulus::env::robot::{
     Arena, GeneratorParams, Lidar, LidarParams, MapSpec, ObstacleSpec, Outcome, RobotNav, NAMED_MAPS,
 };
 use regulus::env::{make, make_with_config, Action, Env, EnvError, ResetOptions, Space};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
-
-/// Counts this thread's allocations, to check that stepping allocates nothing.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 fn arena(bounds: [f64; 4], obstacles: Vec<ObstacleSpec>) -> Arena {
     Arena::new(&MapSpec { name: "test".into(), bounds, obstacles, start: None, goal: None }).unwrap()
@@ -249,7 +222,7 @@ fn observations_stay_in_their_space_and_stepping_allocates_nothing() {
             let n = env.action_space().dim();
             let mut a = vec![0.0; n];
             let before = allocations();
-            let mut resets = 0;
+            let (mut resets, mut in_resets) = (0, 0);
             for t in 0..2000 {
                 let action = match env.action_space() {
                     Space::Discrete { n } => Action::Discrete(t % n),
@@ -267,10 +240,14 @@ fn observations_stay_in_their_space_and_stepping_allocates_nothing() {
                     let allocs = allocations();
                     env.reset(None, &ResetOptions::default()).unwrap();
                     // Resets may allocate (a procedural layout); discount them.
-                    ALLOCATIONS.with(|c| c.set(allocs));
+                    in_resets += allocations() - allocs;
                 }
             }
-            assert_eq!(allocations() - before, 0, "{id} {cfg}: stepping allocated ({resets} resets)");
+            assert_eq!(
+                allocations() - before - in_resets,
+                0,
+                "{id} {cfg}: stepping allocated ({resets} resets)"
+            );
         }
     }
 }
@@ -423,11 +400,12 @@ fn bad_maps_get_clear_errors() {
 /// The largest distance \[m\] the deterministic policy of `config` (trained from scratch for
 /// its `loop.total_steps`) takes the robot from its start, in each of `episodes` episodes.
 fn displacements_after_training(config: &regulus::train::run::TrainConfig, episodes: u64) -> Vec<f64> {
-    use regulus::train::{train, LoopState, Progress};
+    use regulus::train::off_policy::train;
+    use regulus::train::{LoopState, Progress};
     use std::ops::ControlFlow;
     let mut env = config.make_env().unwrap();
     let mut eval_env = config.make_env().unwrap();
-    let mut agent = config.make_agent(env.as_ref()).unwrap();
+    let mut agent = config.make_off_policy_agent(env.as_ref()).unwrap();
     let lc = &config.loop_config;
     let (obs_dim, act_dim) = (env.observation_space().dim(), env.action_space().dim());
     let mut replay = config.replay.build(lc.buffer_size, obs_dim, act_dim).unwrap();

@@ -4,10 +4,11 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use regulus::agent::sac::{EntCoef, Sac, SacConfig};
-use regulus::agent::Agent;
+use regulus::agent::{Agent, OffPolicyAgent};
 use regulus::env::{make, Space};
 use regulus::replay::{ReplayBuffer, UniformReplay};
-use regulus::train::{evaluate, mean_std, train, LoopConfig, LoopState, Progress};
+use regulus::train::off_policy::train;
+use regulus::train::{evaluate, mean_std, LoopConfig, LoopState, Progress};
 use std::ops::ControlFlow;
 
 fn small(target_entropy: Option<f64>) -> SacConfig {
@@ -160,25 +161,4 @@ fn sac_learns_pendulum_v1() {
     train(&lc, env.as_mut(), eval_env.as_mut(), &mut sac, &mut replay, &mut state, None, &mut quiet).unwrap();
     let (mean, _) = mean_std(&evaluate(eval_env.as_mut(), sac.policy().as_mut(), 10, 123).unwrap());
     assert!(mean > -400.0, "SAC on Pendulum-v1 after {steps} steps: {mean}");
-}
-
-#[test]
-fn the_presets_parse() {
-    // The [sac] and [loop] tables of every SAC preset map onto the config structs.
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
-    let mut n = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if !path.to_string_lossy().ends_with(".sac.toml") {
-            continue;
-        }
-        let table: toml::Table = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let sac: SacConfig = table["sac"].clone().try_into().unwrap_or_else(|e| panic!("{path:?}: {e}"));
-        sac.validate().unwrap();
-        let lc: LoopConfig = table["loop"].clone().try_into().unwrap_or_else(|e| panic!("{path:?}: {e}"));
-        lc.validate().unwrap();
-        assert_eq!(table["agent"].as_str(), Some("sac"));
-        n += 1;
-    }
-    assert!(n >= 7, "{n} presets");
 }

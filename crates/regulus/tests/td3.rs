@@ -2,48 +2,22 @@
 //! budget, TD targets on hand-made batches, action scaling, the direction of the actor step,
 //! bit-exact save/load, allocation-free updates, and refused configs.
 
+mod common;
+use common::counting_alloc::allocations;
+
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use regulus::agent::actor_critic::ActionNoise;
 use regulus::agent::ddpg::{Ddpg, DdpgConfig};
 use regulus::agent::dqn::QLoss;
 use regulus::agent::td3::{ActorBatch, CriticBatch, Td3, Td3Config};
-use regulus::agent::{Agent, UpdateStats};
+use regulus::agent::{Agent, OffPolicyAgent, UpdateStats};
 use regulus::env::{Env, Space};
 use regulus::nn::Mlp;
 use regulus::replay::{Batch, PrioritizedConfig, ReplayBuffer, ReplayConfig};
-use regulus::train::{evaluate, mean_std, train, LoopConfig, LoopState, Progress};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use regulus::train::off_policy::train;
+use regulus::train::{evaluate, mean_std, LoopConfig, LoopState, Progress};
 use std::ops::ControlFlow;
-
-/// Counts allocations made by the current thread (tests run on several threads at once).
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-fn allocations() -> u64 {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 fn action_box(env: &dyn Env) -> (Vec<f64>, Vec<f64>) {
     match env.action_space() {
@@ -74,7 +48,7 @@ fn ci_loop(steps: u64) -> LoopConfig {
 }
 
 /// Trains `agent` on Pendulum-v1 and returns the mean return of 10 deterministic episodes.
-fn train_pendulum(agent: &mut dyn Agent, replay: ReplayConfig, steps: u64, seed: u64) -> f64 {
+fn train_pendulum(agent: &mut dyn OffPolicyAgent, replay: ReplayConfig, steps: u64, seed: u64) -> f64 {
     let mut env = regulus::env::make("Pendulum-v1").unwrap();
     let mut eval_env = regulus::env::make("Pendulum-v1").unwrap();
     let config = ci_loop(steps);
@@ -662,9 +636,9 @@ fn the_action_penalty_and_critic_weight_decay_shrink_what_they_act_on() {
 }
 
 /// Builds an agent from a seed.
-type MakeAgent = Box<dyn Fn(u64) -> Box<dyn Agent>>;
+type MakeAgent = Box<dyn Fn(u64) -> Box<dyn OffPolicyAgent>>;
 
-fn saved(agent: &dyn Agent) -> Vec<u8> {
+fn saved(agent: &dyn OffPolicyAgent) -> Vec<u8> {
     let mut bytes = Vec::new();
     agent.save(&mut bytes).unwrap();
     bytes
@@ -678,7 +652,7 @@ fn saved_replay(replay: &dyn ReplayBuffer) -> Vec<u8> {
 
 /// Runs `k` rounds of (explore, update) and returns everything observable.
 fn rounds(
-    agent: &mut dyn Agent,
+    agent: &mut dyn OffPolicyAgent,
     replay: &mut dyn ReplayBuffer,
     rng: &mut Pcg64Mcg,
     k: usize,
@@ -705,19 +679,19 @@ fn save_then_load_continues_bit_exactly() {
     let rank = ReplayConfig::Rank(PrioritizedConfig::default());
     let cases: Vec<(MakeAgent, ReplayConfig)> = vec![
         (
-            Box::new(move |s| -> Box<dyn Agent> {
+            Box::new(move |s| -> Box<dyn OffPolicyAgent> {
                 Box::new(Td3::new(td3.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
             }),
             ReplayConfig::Uniform,
         ),
         (
-            Box::new(move |s| -> Box<dyn Agent> {
+            Box::new(move |s| -> Box<dyn OffPolicyAgent> {
                 Box::new(Ddpg::new(ddpg.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
             }),
             rank,
         ),
         (
-            Box::new(move |s| -> Box<dyn Agent> {
+            Box::new(move |s| -> Box<dyn OffPolicyAgent> {
                 Box::new(Ddpg::new(ddpg_ln.clone(), 3, &[-2.0], &[2.0], 0, s).unwrap())
             }),
             ReplayConfig::Uniform,
@@ -898,48 +872,6 @@ fn bad_configs_are_refused_with_the_offending_setting() {
     assert_eq!(toml::from_str::<Td3Config>(&text).unwrap(), Td3Config::default());
 }
 
-#[test]
-fn presets_parse_and_validate() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
-    let names = [
-        "Pendulum-v1.td3.toml",
-        "Pendulum-v1.ddpg.toml",
-        "Pendulum-v1.ddpg-per.toml",
-        "pendulum-balance.td3.toml",
-        "cartpole-balance.td3.toml",
-        "furuta-balance.td3.toml",
-        "pendulum-swingup.td3.toml",
-        "cartpole-swingup.td3.toml",
-        "robot-nav.td3.toml",
-        "robot-nav.ddpg.toml",
-        "robot-nav.ddpg-per.toml",
-    ];
-    for name in names {
-        let text = std::fs::read_to_string(format!("{dir}/{name}")).unwrap();
-        let mut table: toml::Table = toml::from_str(&text).unwrap();
-        let agent = table["agent"].as_str().unwrap().to_string();
-        let env = regulus::env::make(table["env"].as_str().unwrap()).unwrap();
-        let (low, high) = action_box(env.as_ref());
-        let obs_dim = env.observation_space().dim();
-        // `ddpg-per` is DDPG (a [ddpg] section) with a prioritized buffer.
-        let own = if agent == "ddpg-per" { "ddpg" } else { agent.as_str() };
-        let section = table.remove(own).unwrap_or_else(|| panic!("{name}: no [{own}] section"));
-        let agent_box: Box<dyn Agent> = match own {
-            "td3" => Box::new(Td3::new(section.try_into().unwrap(), obs_dim, &low, &high, 0, 0).unwrap()),
-            "ddpg" => Box::new(Ddpg::new(section.try_into().unwrap(), obs_dim, &low, &high, 0, 0).unwrap()),
-            other => panic!("{name}: agent {other}"),
-        };
-        assert_eq!(agent_box.name(), own);
-        let lc: LoopConfig = table.remove("loop").unwrap().try_into().unwrap();
-        lc.validate().unwrap();
-        let rc: ReplayConfig = table.remove("replay").unwrap().try_into().unwrap();
-        // (robot-nav's uses LAP's proportional buffer, the others the survey's rank-based one.)
-        let prioritized = matches!(rc, ReplayConfig::Rank(_) | ReplayConfig::Proportional(_));
-        assert_eq!(agent == "ddpg-per", prioritized, "{name}");
-        rc.build(10, obs_dim, low.len()).unwrap();
-    }
-}
-
 /// Wraps a TD3 agent and records, at every episode start the loop announces, the env step it
 /// came at and the Ornstein-Uhlenbeck state before the reset, and the state after the
 /// episode's first exploring action.
@@ -955,6 +887,24 @@ impl Agent for EpisodeSpy {
     fn name(&self) -> &'static str {
         self.inner.name()
     }
+    fn on_episode_start(&mut self) {
+        self.resets.push((self.step, self.inner.noise_state()[0]));
+        self.inner.on_episode_start();
+        assert!(self.inner.noise_state().iter().all(|&x| x == 0.0), "the OU state was not reset");
+        self.just_reset = true;
+    }
+    fn policy(&self) -> Box<dyn regulus::policy::Policy> {
+        self.inner.policy()
+    }
+    fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        self.inner.save(w)
+    }
+    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String> {
+        self.inner.load(r)
+    }
+}
+
+impl OffPolicyAgent for EpisodeSpy {
     fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
         self.inner.act_explore(obs, step, action);
         if std::mem::take(&mut self.just_reset) {
@@ -965,23 +915,8 @@ impl Agent for EpisodeSpy {
         self.step = step;
         self.inner.on_step(step);
     }
-    fn on_episode_start(&mut self) {
-        self.resets.push((self.step, self.inner.noise_state()[0]));
-        self.inner.on_episode_start();
-        assert!(self.inner.noise_state().iter().all(|&x| x == 0.0), "the OU state was not reset");
-        self.just_reset = true;
-    }
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
         self.inner.update(replay, rng)
-    }
-    fn policy(&self) -> Box<dyn regulus::agent::Policy> {
-        self.inner.policy()
-    }
-    fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
-        self.inner.save(w)
-    }
-    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String> {
-        self.inner.load(r)
     }
 }
 

@@ -145,9 +145,13 @@ def lqr(env_id: str, discrete: bool = False, dt: Optional[float] = None, q=None,
     return _core.lqr(env_id, discrete, dt, None if q is None else list(q), None if r is None else list(r))
 
 
-def solve(mdp: str = "gridworld", method: str = "vi", gamma: Optional[float] = None, noise: Optional[float] = None):
-    """Solves the slides' gridworld or a graph MDP file exactly; returns (values, policy)."""
-    return _core.solve(mdp, method, gamma, noise)
+def solve(mdp: str = "gridworld", method: str = "vi", gamma: Optional[float] = None,
+          noise: Optional[float] = None, living_reward: Optional[float] = None,
+          iterations: Optional[int] = None, seed: int = 0):
+    """Solves a finite MDP as ``regulus solve`` does: the slides' gridworld or a file (gridworld
+    map ``.txt``/``.toml``, graph MDP ``.csv``/``.toml``), by ``method`` ("vi", "pi", "lp",
+    "q-learning" or "sarsa"); returns (values, policy), one entry per state."""
+    return _core.solve(mdp, method, gamma, noise, living_reward, iterations, seed)
 
 
 def train(env_id: str, agent: str, out: str, config: str = "",

@@ -10,9 +10,9 @@
 //! its clipping are defined — as in Stable-Baselines3, whose σ = 0.1 means 10 % of the
 //! half-range of every action coordinate.
 
-use super::Policy;
 use crate::env::EnvError;
 use crate::nn::Mlp;
+use crate::policy::Policy;
 use rand::Rng;
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;

@@ -12,7 +12,7 @@
 //! | 1–2 critic Q, actor μ, targets Q′, μ′ as copies | [`Td3::new`](super::td3::Td3::new) |
 //! | 3 replay memory R | the training loop's buffer ([`crate::replay`]) |
 //! | 5, 8 random process 𝒩, a_t = μ(s_t) + 𝒩_t | [`ActionNoise`]: Ornstein-Uhlenbeck or Gaussian |
-//! | 9–10 execute, store | [`crate::train::train`] |
+//! | 9–10 execute, store | [`crate::train::off_policy::train`] |
 //! | 11 sample a minibatch | update step 1 (prioritized: by rank, with IS weights w_i) |
 //! | 12 y_i = r_i + γ Q′(s_{i+1}, μ′(s_{i+1})) | steps 2–3 with σ′ = 0 and one critic; (1 − d_i) stops at terminal states |
 //! | 13–14 critic on L = (1/N) Σ (y_i − Q(s_i, a_i))² | step 4, each term weighted by w_i; \|δ_i\| become the new priorities |
@@ -30,7 +30,8 @@
 use super::actor_critic::ActionNoise;
 use super::dqn::QLoss;
 use super::td3::{ActorBatch, CriticBatch, Td3, Td3Config};
-use super::{Agent, Policy, UpdateStats};
+use super::{Agent, OffPolicyAgent, UpdateStats};
+use crate::policy::Policy;
 use crate::replay::ReplayBuffer;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
@@ -203,17 +204,8 @@ impl Agent for Ddpg {
     fn name(&self) -> &'static str {
         self.0.name()
     }
-    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
-        self.0.act_explore(obs, step, action)
-    }
     fn on_episode_start(&mut self) {
         self.0.on_episode_start()
-    }
-    fn q_bound(&self, reward_bound: f64) -> Option<f64> {
-        self.0.q_bound(reward_bound)
-    }
-    fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
-        self.0.update(replay, rng)
     }
     fn policy(&self) -> Box<dyn Policy> {
         self.0.policy()
@@ -223,5 +215,17 @@ impl Agent for Ddpg {
     }
     fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
         self.0.load(r)
+    }
+}
+
+impl OffPolicyAgent for Ddpg {
+    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
+        self.0.act_explore(obs, step, action)
+    }
+    fn q_bound(&self, reward_bound: f64) -> Option<f64> {
+        self.0.q_bound(reward_bound)
+    }
+    fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
+        self.0.update(replay, rng)
     }
 }

@@ -16,12 +16,14 @@
 //! is the hard copy of the original DQN).
 
 use super::config_checks::{network_and_discount, soft_update_rate};
-use super::{Agent, Policy, UpdateStats};
+use super::persist::{self, Slot};
+use super::{Agent, OffPolicyAgent, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
-    clip_grad_norm, dueling_backward, dueling_forward, huber, load_from, mse, polyak_update, save_to,
-    Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
+    clip_grad_norm, dueling_backward, dueling_forward, huber, mse, polyak_update, Activation, Adam,
+    AdamConfig, Cache, Mlp, MlpSpec,
 };
+use crate::policy::Policy;
 use crate::replay::{Batch, ReplayBuffer};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -273,7 +275,24 @@ impl Agent for Dqn {
     fn name(&self) -> &'static str {
         "dqn"
     }
+    fn policy(&self) -> Box<dyn Policy> {
+        Box::new(DqnPolicy::new(self.online.clone(), self.config.dueling, self.n_actions))
+    }
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        persist::save(w, &[(&self.online, Some(&self.adam)), (&self.target, None)], &self.rng)
+    }
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        let spec = self.online.spec().clone();
+        let slots = [Slot::trained("online network", &spec), Slot::target("target network", &spec)];
+        let ([online, target], rng) = persist::load_fixed(r, &slots)?;
+        (self.online, self.adam) = online.trained();
+        self.target = target.net;
+        self.rng = rng;
+        Ok(())
+    }
+}
 
+impl OffPolicyAgent for Dqn {
     fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]) {
         let eps = self.epsilon(step);
         action[0] = if self.rng.random::<f64>() < eps {
@@ -282,18 +301,15 @@ impl Agent for Dqn {
             argmax(self.q_values(obs)) as f64
         };
     }
-
     /// r⁺/(1 − γ): Q(s, a) estimates a plain discounted return.
     fn q_bound(&self, reward_bound: f64) -> Option<f64> {
         super::discounted_return_bound(reward_bound, self.config.gamma)
     }
-
     fn on_step(&mut self, step: u64) {
         if step % self.config.target_update_interval == 0 {
             polyak_update(self.target.params_mut(), self.online.params(), self.config.tau as f32);
         }
     }
-
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
         let (b, a_n) = (self.config.batch_size, self.n_actions);
         let dueling = self.config.dueling;
@@ -360,43 +376,6 @@ impl Agent for Dqn {
         replay.update_priorities(&self.batch.indices, &self.td);
         let mean_q = self.q_sa.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
         UpdateStats { loss: loss as f64, actor_loss: 0.0, mean_q, mean_q2: None, grad_norm: grad_norm as f64 }
-    }
-
-    fn policy(&self) -> Box<dyn Policy> {
-        Box::new(DqnPolicy::new(self.online.clone(), self.config.dueling, self.n_actions))
-    }
-
-    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        let to_io = |e: crate::nn::NnError| std::io::Error::other(e.to_string());
-        let mut w = w;
-        save_to(&mut w, &self.online, Some(&self.adam)).map_err(to_io)?;
-        save_to(&mut w, &self.target, None).map_err(to_io)?;
-        let rng = serde_json::to_vec(&self.rng).map_err(std::io::Error::other)?;
-        w.write_all(&(rng.len() as u64).to_le_bytes())?;
-        w.write_all(&rng)
-    }
-
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
-        let mut r = r;
-        let (online, adam) = load_from(&mut r).map_err(|e| format!("online network: {e}"))?;
-        let (target, _) = load_from(&mut r).map_err(|e| format!("target network: {e}"))?;
-        if online.spec() != self.online.spec() || target.spec() != self.online.spec() {
-            return Err(format!(
-                "the saved network is {:?}, but the config builds {:?}; load it with the run's own config",
-                online.spec(),
-                self.online.spec()
-            ));
-        }
-        let adam = adam.ok_or("the checkpoint has no optimizer state")?;
-        let mut len = [0u8; 8];
-        r.read_exact(&mut len).map_err(|e| format!("generator state: {e}"))?;
-        let mut bytes = vec![0u8; u64::from_le_bytes(len) as usize];
-        r.read_exact(&mut bytes).map_err(|e| format!("generator state: {e}"))?;
-        self.rng = serde_json::from_slice(&bytes).map_err(|e| format!("generator state: {e}"))?;
-        self.online = online;
-        self.target = target;
-        self.adam = adam;
-        Ok(())
     }
 }
 

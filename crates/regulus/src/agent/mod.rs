@@ -1,31 +1,18 @@
-//! Everything that acts is a [`Policy`]: random, zero, LQR, a trained actor, the hybrid — so
-//! every evaluation and study can compare any of them on the same env.
+//! Learners: what every agent shares ([`Agent`]), and the two kinds the training loops drive
+//! ([`OffPolicyAgent`] learns from a replay buffer, [`OnPolicyAgent`] from its own rollouts),
+//! as Stable-Baselines3 splits `OffPolicyAlgorithm` from `OnPolicyAlgorithm`.
 
 pub mod actor_critic;
 mod config_checks;
 pub mod ddpg;
 pub mod dqn;
+mod persist;
 pub mod ppo;
 pub mod sac;
 pub mod td3;
 
-use crate::env::{Action, Env, EnvError, Space};
-use rand::SeedableRng;
+use crate::policy::Policy;
 use rand_pcg::Pcg64Mcg;
-
-/// Maps what an env shows to an action.
-///
-/// The action buffer has the action space's dimension; for a `Discrete` space it has length 1
-/// and holds the index as `f64` (see [`to_env_action`]). Continuous actions are in the env's
-/// action units (for regulus's plant envs, [-1, 1]).
-pub trait Policy: Send {
-    /// A short name for tables and legends.
-    fn name(&self) -> String;
-    /// Writes the action for observation `obs` and raw plant state `state` into `action`.
-    fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError>;
-    /// Called at the start of every episode (for policies with internal state or noise).
-    fn reset(&mut self, _seed: Option<u64>) {}
-}
 
 /// What one gradient update reports (averaged over rows of the update log).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -43,21 +30,32 @@ pub struct UpdateStats {
     pub grad_norm: f64,
 }
 
-/// A learning agent trained by [`crate::train::train`].
-///
-/// Observations arrive as `f32` (what the networks compute in); actions are written in env
-/// units (for a `Discrete` space, the index as `f64`).
+/// What every learner has, whichever loop trains it.
 pub trait Agent: Send {
     /// The algorithm's name (`dqn`).
     fn name(&self) -> &'static str;
-    /// An exploring action for training at env step `step`.
-    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]);
-    /// Called after every env step (target-network schedules).
-    fn on_step(&mut self, _step: u64) {}
+    /// The current deterministic policy, as a snapshot.
+    fn policy(&self) -> Box<dyn Policy>;
+    /// Writes networks, optimizer states and the agent's own generator.
+    fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()>;
+    /// Restores what [`Agent::save`] wrote; the agent must have been built with the same config.
+    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String>;
     /// Called by the training loop right after every env reset, before the episode's first
     /// action: agents with per-episode state (the Ornstein-Uhlenbeck exploration noise of
     /// DDPG and TD3) restart it here. The default does nothing.
     fn on_episode_start(&mut self) {}
+}
+
+/// A learner that acts one step at a time and learns from batches of a replay buffer (DQN,
+/// DDPG, TD3, SAC), driven by [`crate::train::off_policy::train`].
+///
+/// Observations arrive as `f32` (what the networks compute in); actions are written in env
+/// units (for a `Discrete` space, the index as `f64`).
+pub trait OffPolicyAgent: Agent {
+    /// An exploring action for training at env step `step`.
+    fn act_explore(&mut self, obs: &[f32], step: u64, action: &mut [f64]);
+    /// Called after every env step (target-network schedules).
+    fn on_step(&mut self, _step: u64) {}
     /// The largest value the agent's Q estimates (what [`UpdateStats::mean_q`] averages) can
     /// truly take when no step pays more than `reward_bound`, such as
     /// [`discounted_return_bound`]; `None` (the default) for agents with nothing to check.
@@ -66,12 +64,54 @@ pub trait Agent: Send {
     }
     /// One gradient update from a batch of `replay`.
     fn update(&mut self, replay: &mut dyn crate::replay::ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats;
-    /// The current deterministic policy, as a snapshot.
-    fn policy(&self) -> Box<dyn Policy>;
-    /// Writes networks, optimizer states and the agent's own generator.
-    fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()>;
-    /// Restores what [`Agent::save`] wrote; the agent must have been built with the same config.
-    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String>;
+}
+
+/// How an on-policy learner collects its rollouts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutSpec {
+    /// Env copies stepped side by side.
+    pub n_envs: usize,
+    /// Steps per copy in one rollout.
+    pub n_steps: usize,
+    /// The discount γ of the returns (and of the time-limit bootstrap).
+    pub gamma: f64,
+    /// λ of the generalized advantage estimates.
+    pub gae_lambda: f64,
+}
+
+/// What one update on a rollout reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RolloutUpdate {
+    /// The means over the update's gradient steps, as the update log writes them.
+    pub stats: UpdateStats,
+    /// Gradient steps taken.
+    pub gradient_steps: u64,
+}
+
+/// A learner that collects rollouts with its current policy on a vector env and learns from
+/// each one once (PPO), driven by [`crate::train::on_policy::train`]. Observations are
+/// row-major batches, one row per env copy.
+pub trait OnPolicyAgent: Agent {
+    /// The rollout shape and the discounting of its returns.
+    fn rollout_spec(&self) -> RolloutSpec;
+    /// Observation values per row.
+    fn obs_dim(&self) -> usize;
+    /// Action values per row.
+    fn act_dim(&self) -> usize;
+    /// Turns raw observations into what the networks see (normalized where the agent keeps
+    /// running statistics, which `update_stats` lets it update first).
+    fn prepare_observations(&mut self, raw: &[f64], out: &mut [f32], update_stats: bool);
+    /// Samples actions (unclipped, in the policy's units) with their log-probabilities and the
+    /// value estimates of the observations.
+    fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]);
+    /// The actions the env receives: clipped and scaled onto the action box.
+    fn to_env_actions(&self, actions: &[f32], out: &mut [f64]);
+    /// Value estimates of prepared observations.
+    fn predict_values(&self, obs: &[f32], out: &mut [f32]);
+    /// The rollout being collected.
+    fn rollout_mut(&mut self) -> &mut crate::replay::RolloutBuffer;
+    /// Learns from the full rollout (whose advantages have been computed) and empties it.
+    fn train_on_rollout(&mut self) -> RolloutUpdate;
 }
 
 /// r⁺/(1 − γ) with r⁺ = max(r_max, 0): no discounted return exceeds it when no step pays more
@@ -79,188 +119,4 @@ pub trait Agent: Send {
 /// only by 0). `None` for γ ≥ 1, where returns need not be bounded.
 pub fn discounted_return_bound(reward_bound: f64, gamma: f64) -> Option<f64> {
     (gamma < 1.0).then(|| reward_bound.max(0.0) / (1.0 - gamma))
-}
-
-/// Interprets an action buffer for `space` as an [`Action`].
-pub fn to_env_action<'a>(space: &Space, action: &'a [f64]) -> Action<'a> {
-    match space {
-        Space::Discrete { .. } => Action::Discrete(action[0].max(0.0) as usize),
-        Space::Box { .. } => Action::Continuous(action),
-    }
-}
-
-/// Always the action 0 (for `Discrete` spaces, the index 0).
-#[derive(Debug, Clone, Default)]
-pub struct ZeroPolicy;
-
-impl Policy for ZeroPolicy {
-    fn name(&self) -> String {
-        "zero".into()
-    }
-    fn act(&mut self, _obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        action.fill(0.0);
-        Ok(())
-    }
-}
-
-/// Uniform draws from the action space, from its own seeded generator.
-#[derive(Debug, Clone)]
-pub struct RandomPolicy {
-    space: Space,
-    rng: Pcg64Mcg,
-}
-
-impl RandomPolicy {
-    /// A random policy over `space`, seeded with `seed`.
-    pub fn new(space: Space, seed: u64) -> Self {
-        Self { space, rng: Pcg64Mcg::seed_from_u64(seed) }
-    }
-}
-
-impl Policy for RandomPolicy {
-    fn name(&self) -> String {
-        "random".into()
-    }
-    fn act(&mut self, _obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        self.space.sample(&mut self.rng, action);
-        Ok(())
-    }
-    fn reset(&mut self, seed: Option<u64>) {
-        if let Some(seed) = seed {
-            self.rng = Pcg64Mcg::seed_from_u64(seed);
-        }
-    }
-}
-
-/// One recorded step of a [`rollout`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Transition {
-    /// Step number, from 1.
-    pub step: usize,
-    /// Time after the step, seconds.
-    pub time: f64,
-    /// Raw plant state after the step.
-    pub state: Vec<f64>,
-    /// Physical action applied during the step.
-    pub action: Vec<f64>,
-    /// Reward of the step.
-    pub reward: f64,
-    /// The step terminated the episode.
-    pub terminated: bool,
-    /// The step truncated the episode.
-    pub truncated: bool,
-    /// The env's `is_success` after the step (tasks with a goal).
-    pub is_success: Option<bool>,
-}
-
-/// A recorded episode: the initial state and one [`Transition`] per step.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Trajectory {
-    /// Raw plant state after the reset.
-    pub initial_state: Vec<f64>,
-    /// The steps.
-    pub steps: Vec<Transition>,
-}
-
-impl Trajectory {
-    /// Sum of the rewards.
-    pub fn total_reward(&self) -> f64 {
-        self.steps.iter().map(|s| s.reward).sum()
-    }
-
-    /// Whether the episode ended at the task's goal (`None` for tasks without one).
-    pub fn is_success(&self) -> Option<bool> {
-        self.steps.last().and_then(|s| s.is_success)
-    }
-}
-
-/// What [`run_episodes`] measured.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EpisodeResults {
-    /// The return of each episode.
-    pub returns: Vec<f64>,
-    /// The length of each episode in steps (shorter than the horizon when it terminated).
-    pub lengths: Vec<usize>,
-    /// The share of episodes that ended at the task's goal, for tasks with one.
-    pub success_rate: Option<f64>,
-}
-
-/// `episodes` whole episodes of `policy`, episode k from the reset seeded `first_seed + k`
-/// (the policy's generator reseeded alike). Nothing is recorded per step, so the training
-/// loop's periodic evaluations ([`crate::train::evaluate`]) cost no allocation per step.
-pub fn run_episodes(
-    env: &mut dyn Env,
-    policy: &mut dyn Policy,
-    episodes: usize,
-    first_seed: u64,
-) -> Result<EpisodeResults, EnvError> {
-    let space = env.action_space().clone();
-    let mut action = vec![0.0; space.dim()];
-    let mut obs = Vec::new();
-    let mut returns = Vec::with_capacity(episodes);
-    let mut lengths = Vec::with_capacity(episodes);
-    let mut successes = Vec::new();
-    for k in 0..episodes as u64 {
-        let seed = Some(first_seed.wrapping_add(k));
-        let (first, _) = env.reset(seed, &crate::env::ResetOptions::default())?;
-        obs.clear();
-        obs.extend_from_slice(first);
-        policy.reset(seed);
-        let (mut total, mut length) = (0.0, 0);
-        loop {
-            policy.act(&obs, env.state(), &mut action)?;
-            let step = env.step(to_env_action(&space, &action))?;
-            total += step.reward;
-            length += 1;
-            obs.copy_from_slice(step.obs);
-            if step.terminated || step.truncated {
-                successes.extend(step.info.is_success);
-                break;
-            }
-        }
-        returns.push(total);
-        lengths.push(length);
-    }
-    let success_rate = (!successes.is_empty())
-        .then(|| successes.iter().filter(|s| **s).count() as f64 / successes.len() as f64);
-    Ok(EpisodeResults { returns, lengths, success_rate })
-}
-
-/// Runs `policy` in `env` for at most `max_steps` steps or until the episode ends, from a
-/// reset with `seed` and `options`.
-pub fn rollout(
-    env: &mut dyn Env,
-    policy: &mut dyn Policy,
-    max_steps: usize,
-    seed: Option<u64>,
-    options: &crate::env::ResetOptions,
-) -> Result<Trajectory, EnvError> {
-    let (obs, _) = env.reset(seed, options)?;
-    let mut obs = obs.to_vec();
-    let initial_state = env.state().to_vec();
-    policy.reset(seed);
-    let space = env.action_space().clone();
-    let mut action = vec![0.0; space.dim()];
-    let mut steps = Vec::with_capacity(max_steps.min(100_000));
-    for k in 1..=max_steps {
-        policy.act(&obs, env.state(), &mut action)?;
-        let step = env.step(to_env_action(&space, &action))?;
-        obs.copy_from_slice(step.obs);
-        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
-        let is_success = step.info.is_success;
-        steps.push(Transition {
-            step: k,
-            time: k as f64 * env.dt(),
-            state: env.state().to_vec(),
-            action: env.applied_action().to_vec(),
-            reward,
-            terminated,
-            truncated,
-            is_success,
-        });
-        if terminated || truncated {
-            break;
-        }
-    }
-    Ok(Trajectory { initial_state, steps })
 }

@@ -6,7 +6,7 @@
 //! state-independent log σ, one Adam (ε = 1e-5) over all parameters, and one gradient-norm
 //! clip over all of them.
 //!
-//! Algorithm 1, as this file and [`crate::train::on_policy::train_ppo`] run it:
+//! Algorithm 1, as this file and [`crate::train::on_policy::train`] run it:
 //! ```text
 //! for iteration = 1, 2, …
 //!     for actor = 1 … N                                  (the N copies of a VecEnv)
@@ -30,16 +30,19 @@
 //! statistics updated with every observation the rollouts see and frozen in evaluation.
 
 use super::config_checks::network_and_discount;
-use super::sac::{check_action_box, read_json, unscale, write_json};
-use super::{Agent, Policy, UpdateStats};
+use super::persist::{self, Slot};
+use super::sac::{check_action_box, unscale};
+use super::{Agent, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
     clip_grad_norm_many, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
-    diag_gaussian_sample, load_from, mse, save_to, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
+    diag_gaussian_sample, mse, orthogonal_init, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
+    RunningMeanStd,
 };
+use crate::policy::Policy;
+use crate::replay::RolloutBuffer;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
-use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
@@ -152,54 +155,6 @@ impl PpoConfig {
     }
 }
 
-/// GAE(γ, λ) over a rollout stored step-major (row `t · n_envs + e` is env copy `e` at step
-/// `t`), as SB3's `RolloutBuffer.compute_returns_and_advantage`:
-///
-/// ```text
-/// δ_t = r_t + γ (1 − done_t) V_{t+1} − V_t        (V_{T} = last_values)
-/// Â_t = δ_t + γ λ (1 − done_t) Â_{t+1}
-/// R̂_t = Â_t + V_t
-/// ```
-/// `done_t` is 1 where step t ended an episode (terminated *or* truncated); a truncated
-/// step's reward already holds the bootstrap `γ V(final observation)`, so that a time limit
-/// does not read as a terminal state.
-///
-/// # Panics
-/// If the slices do not all hold `T × n_envs` values (`last_values`: `n_envs`).
-#[allow(clippy::too_many_arguments)]
-pub fn compute_gae(
-    rewards: &[f32],
-    values: &[f32],
-    dones: &[f32],
-    last_values: &[f32],
-    n_envs: usize,
-    gamma: f32,
-    lambda: f32,
-    advantages: &mut [f32],
-    returns: &mut [f32],
-) {
-    let n = rewards.len();
-    assert!(n_envs > 0 && n % n_envs == 0, "compute_gae: the rollout is not T × n_envs");
-    assert!(
-        values.len() == n && dones.len() == n && advantages.len() == n && returns.len() == n,
-        "compute_gae: rewards, values, dones, advantages and returns differ in length"
-    );
-    assert_eq!(last_values.len(), n_envs, "compute_gae: last_values is not n_envs long");
-    let steps = n / n_envs;
-    for (e, &last_value) in last_values.iter().enumerate() {
-        let mut last_gae = 0.0f32;
-        for t in (0..steps).rev() {
-            let k = t * n_envs + e;
-            let next_value = if t + 1 == steps { last_value } else { values[k + n_envs] };
-            let not_done = 1.0 - dones[k];
-            let delta = rewards[k] + gamma * next_value * not_done - values[k];
-            last_gae = delta + gamma * lambda * not_done * last_gae;
-            advantages[k] = last_gae;
-            returns[k] = last_gae + values[k];
-        }
-    }
-}
-
 /// The clipped surrogate of one sample as a loss, `−min(r Â, clip(r, 1 − ε, 1 + ε) Â)`, and
 /// its derivative with respect to log π_θ(a|o) (`∂r/∂log π = r`): `−Â r` where the unclipped
 /// term is the minimum, 0 where the clipped one is (r outside [1 − ε, 1 + ε] on the side that
@@ -214,261 +169,11 @@ pub fn clipped_surrogate(ratio: f32, advantage: f32, clip: f32) -> (f32, f32) {
     }
 }
 
-/// One rollout of T steps of N env copies, stored step-major in preallocated arrays.
-#[derive(Debug, Clone)]
-pub struct RolloutBuffer {
-    n_steps: usize,
-    n_envs: usize,
-    obs_dim: usize,
-    act_dim: usize,
-    len: usize,
-    obs: Vec<f32>,
-    actions: Vec<f32>,
-    log_probs: Vec<f32>,
-    values: Vec<f32>,
-    rewards: Vec<f32>,
-    dones: Vec<f32>,
-    advantages: Vec<f32>,
-    returns: Vec<f32>,
-}
-
-impl RolloutBuffer {
-    /// A buffer for `n_steps` steps of `n_envs` copies.
-    pub fn new(n_steps: usize, n_envs: usize, obs_dim: usize, act_dim: usize) -> Self {
-        let n = n_steps * n_envs;
-        Self {
-            n_steps,
-            n_envs,
-            obs_dim,
-            act_dim,
-            len: 0,
-            obs: vec![0.0; n * obs_dim],
-            actions: vec![0.0; n * act_dim],
-            log_probs: vec![0.0; n],
-            values: vec![0.0; n],
-            rewards: vec![0.0; n],
-            dones: vec![0.0; n],
-            advantages: vec![0.0; n],
-            returns: vec![0.0; n],
-        }
-    }
-
-    /// Empties the buffer (nothing is freed).
-    pub fn clear(&mut self) {
-        self.len = 0;
-    }
-
-    /// Steps stored so far.
-    pub fn len(&self) -> usize {
-        self.len
-    }
-
-    /// Whether no step is stored.
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// Whether all `n_steps` steps are stored.
-    pub fn is_full(&self) -> bool {
-        self.len == self.n_steps
-    }
-
-    /// Stores one step of every copy: the observations the actions were chosen on
-    /// (`n_envs × obs_dim`), the unclipped actions and their log-probabilities, the value
-    /// estimates, the rewards (with the truncation bootstrap added) and the done flags.
-    ///
-    /// # Panics
-    /// If the buffer is full or a slice has the wrong length.
-    pub fn push(
-        &mut self,
-        obs: &[f32],
-        actions: &[f32],
-        log_probs: &[f32],
-        values: &[f32],
-        rewards: &[f32],
-        dones: &[bool],
-    ) {
-        assert!(self.len < self.n_steps, "RolloutBuffer::push: the buffer is full");
-        let (n, t) = (self.n_envs, self.len);
-        let rows = t * n..(t + 1) * n;
-        self.obs[t * n * self.obs_dim..(t + 1) * n * self.obs_dim].copy_from_slice(obs);
-        self.actions[t * n * self.act_dim..(t + 1) * n * self.act_dim].copy_from_slice(actions);
-        self.log_probs[rows.clone()].copy_from_slice(log_probs);
-        self.values[rows.clone()].copy_from_slice(values);
-        self.rewards[rows.clone()].copy_from_slice(rewards);
-        for (d, &done) in self.dones[rows].iter_mut().zip(dones) {
-            *d = if done { 1.0 } else { 0.0 };
-        }
-        self.len += 1;
-    }
-
-    /// Computes advantages and returns of the full buffer by [`compute_gae`], with
-    /// `last_values` = V of the observations after the last step.
-    pub fn compute_returns_and_advantages(&mut self, last_values: &[f32], gamma: f32, lambda: f32) {
-        assert!(self.is_full(), "RolloutBuffer: compute advantages of a full rollout");
-        compute_gae(
-            &self.rewards,
-            &self.values,
-            &self.dones,
-            last_values,
-            self.n_envs,
-            gamma,
-            lambda,
-            &mut self.advantages,
-            &mut self.returns,
-        );
-    }
-
-    /// Rewards, step-major.
-    pub fn rewards(&self) -> &[f32] {
-        &self.rewards
-    }
-    /// Value estimates at collection time, step-major.
-    pub fn values(&self) -> &[f32] {
-        &self.values
-    }
-    /// Advantages Â (after [`RolloutBuffer::compute_returns_and_advantages`]).
-    pub fn advantages(&self) -> &[f32] {
-        &self.advantages
-    }
-    /// Returns R̂ = Â + V.
-    pub fn returns(&self) -> &[f32] {
-        &self.returns
-    }
-}
-
-/// Running mean and variance of observations (SB3's `RunningMeanStd`: parallel-update
-/// formula, starting from mean 0, variance 1, count 1e-4).
-#[derive(Debug, Clone)]
-pub struct RunningMeanStd {
-    mean: Vec<f64>,
-    var: Vec<f64>,
-    count: f64,
-    batch_mean: Vec<f64>,
-    batch_var: Vec<f64>,
-}
-
-impl PartialEq for RunningMeanStd {
-    /// Equal statistics (the scratch space of an update does not count).
-    fn eq(&self, other: &Self) -> bool {
-        self.mean == other.mean && self.var == other.var && self.count == other.count
-    }
-}
-
-/// Observations are clipped to ±this after normalization (SB3's `clip_obs`).
-const CLIP_OBS: f64 = 10.0;
-
-impl RunningMeanStd {
-    /// Fresh statistics for `dim` values.
-    pub fn new(dim: usize) -> Self {
-        Self {
-            mean: vec![0.0; dim],
-            var: vec![1.0; dim],
-            count: 1e-4,
-            batch_mean: vec![0.0; dim],
-            batch_var: vec![0.0; dim],
-        }
-    }
-
-    /// Adds the rows of `x` (`rows × dim`).
-    pub fn update(&mut self, x: &[f64]) {
-        let d = self.mean.len();
-        let rows = x.len() / d;
-        if rows == 0 {
-            return;
-        }
-        self.batch_mean.fill(0.0);
-        self.batch_var.fill(0.0);
-        for row in x.chunks_exact(d) {
-            for (m, v) in self.batch_mean.iter_mut().zip(row) {
-                *m += v / rows as f64;
-            }
-        }
-        for row in x.chunks_exact(d) {
-            for ((s, v), m) in self.batch_var.iter_mut().zip(row).zip(&self.batch_mean) {
-                *s += (v - m) * (v - m) / rows as f64;
-            }
-        }
-        let (n_a, n_b) = (self.count, rows as f64);
-        let total = n_a + n_b;
-        for i in 0..d {
-            let delta = self.batch_mean[i] - self.mean[i];
-            let m2 = self.var[i] * n_a + self.batch_var[i] * n_b + delta * delta * n_a * n_b / total;
-            self.mean[i] += delta * n_b / total;
-            self.var[i] = m2 / total;
-        }
-        self.count = total;
-    }
-
-    /// Normalizes the rows of `x` into `out`.
-    pub fn normalize(&self, x: &[f64], out: &mut [f32]) {
-        let d = self.mean.len();
-        for (row, o) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            for i in 0..d {
-                let z = (row[i] - self.mean[i]) / (self.var[i] + 1e-8).sqrt();
-                o[i] = z.clamp(-CLIP_OBS, CLIP_OBS) as f32;
-            }
-        }
-    }
-
-    fn to_bits(&self) -> (Vec<u64>, Vec<u64>, u64) {
-        (
-            self.mean.iter().map(|v| v.to_bits()).collect(),
-            self.var.iter().map(|v| v.to_bits()).collect(),
-            self.count.to_bits(),
-        )
-    }
-
-    fn from_bits(mean: &[u64], var: &[u64], count: u64) -> Self {
-        let d = mean.len();
-        Self {
-            mean: mean.iter().map(|&b| f64::from_bits(b)).collect(),
-            var: var.iter().map(|&b| f64::from_bits(b)).collect(),
-            count: f64::from_bits(count),
-            batch_mean: vec![0.0; d],
-            batch_var: vec![0.0; d],
-        }
-    }
-}
-
 /// Writes observations (`rows × dim`) as f32, normalized when `rms` is given.
 fn prepare_obs(rms: Option<&RunningMeanStd>, obs: &[f64], out: &mut [f32]) {
     match rms {
         Some(r) => r.normalize(obs, out),
         None => out.iter_mut().zip(obs).for_each(|(o, v)| *o = *v as f32),
-    }
-}
-
-/// Orthogonal initialization (Saxe et al., 2014; `torch.nn.init.orthogonal_`): every weight
-/// matrix of `net` becomes `gain ×` a matrix with orthonormal rows or columns (the Q of a QR
-/// decomposition of a Gaussian matrix, signs fixed by R's diagonal), with `hidden_gain` for
-/// hidden layers and `output_gain` for the last; biases become 0.
-pub fn orthogonal_init(net: &mut Mlp, hidden_gain: f64, output_gain: f64, rng: &mut Pcg64Mcg) {
-    use rand::Rng;
-    let layers = net.layers().to_vec();
-    let n = layers.len();
-    let params = net.params_mut();
-    for (l, layer) in layers.iter().enumerate() {
-        let gain = if l + 1 == n { output_gain } else { hidden_gain };
-        let (rows, cols) = (layer.output, layer.input);
-        let (big, small) = (rows.max(cols), rows.min(cols));
-        let a = nalgebra::DMatrix::<f64>::from_fn(big, small, |_, _| rng.sample(StandardNormal));
-        let qr = a.qr();
-        let (mut q, r) = (qr.q(), qr.r());
-        for j in 0..small {
-            if r[(j, j)] < 0.0 {
-                q.column_mut(j).neg_mut();
-            }
-        }
-        let w = &mut params[layer.weight_offset..layer.bias_offset];
-        for i in 0..rows {
-            for j in 0..cols {
-                // q is big × small; a wide matrix (rows < cols) is its transpose.
-                let v = if rows >= cols { q[(i, j)] } else { q[(j, i)] };
-                w[i * cols + j] = (gain * v) as f32;
-            }
-        }
-        params[layer.bias_offset..layer.bias_offset + layer.output].fill(0.0);
     }
 }
 
@@ -628,16 +333,6 @@ impl Ppo {
         &self.config
     }
 
-    /// Width of an observation.
-    pub fn obs_dim(&self) -> usize {
-        self.obs_dim
-    }
-
-    /// Width of an action.
-    pub fn act_dim(&self) -> usize {
-        self.act_dim
-    }
-
     /// The actor network (output: the Gaussian's mean in [−1, 1] units).
     pub fn actor(&self) -> &Mlp {
         &self.actor
@@ -658,51 +353,28 @@ impl Ppo {
         &self.rollout
     }
 
-    /// The rollout, writable (what the loop pushes steps into).
-    pub fn rollout_mut(&mut self) -> &mut RolloutBuffer {
-        &mut self.rollout
-    }
-
     /// The observation statistics, when observations are normalized.
     pub fn obs_rms(&self) -> Option<&RunningMeanStd> {
         self.obs_rms.as_ref()
     }
 
-    /// Turns raw observations (`rows × obs_dim`) into network inputs `out`; with
-    /// observation normalization, `update` first adds them to the running statistics.
-    pub fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update: bool) {
-        if update {
-            if let Some(rms) = self.obs_rms.as_mut() {
-                rms.update(obs);
-            }
-        }
-        prepare_obs(self.obs_rms.as_ref(), obs, out);
-    }
-
-    /// For network inputs `obs` (`n_envs × obs_dim`) draws actions `a ~ N(μ(o), σ²)`
-    /// (unclipped, [−1, 1] units), their log-probabilities and the values V(o).
-    pub fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
-        let rows = obs.len() / self.obs_dim;
-        let mean = &mut self.act_mean[..rows * self.act_dim];
-        self.actor.predict(obs, rows, mean);
-        diag_gaussian_sample(mean, &self.log_std, &mut self.rng, actions);
-        diag_gaussian_log_prob(mean, &self.log_std, actions, log_probs);
-        self.critic.predict(obs, rows, values);
-    }
-
-    /// V(o) of network inputs `obs` (`rows × obs_dim`) into `out` (`rows`).
-    pub fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
-        self.critic.predict(obs, out.len(), out);
-    }
-
-    /// Maps policy actions (`rows × act_dim`, [−1, 1] units) to env actions: clipped to
-    /// [−1, 1], then scaled onto the action box.
-    pub fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
+    /// A stochastic action for one raw observation (converted to f32), clipped and scaled
+    /// onto the box; the observation statistics are not updated.
+    pub fn explore(&mut self, obs: &[f32], action: &mut [f64]) {
         let d = self.act_dim;
-        for (a, o) in actions.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            for i in 0..d {
-                o[i] = unscale(a[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
+        match &self.obs_rms {
+            Some(rms) => {
+                for (i, (o, v)) in self.act_obs.iter_mut().zip(obs).enumerate() {
+                    *o = rms.normalize_value(i, *v as f64);
+                }
             }
+            None => self.act_obs.copy_from_slice(obs),
+        }
+        let mean = &mut self.act_mean[..d];
+        self.actor.predict(&self.act_obs, 1, mean);
+        diag_gaussian_sample(mean, &self.log_std, &mut self.rng, &mut self.act_sample);
+        for (i, out) in action.iter_mut().enumerate() {
+            *out = unscale(self.act_sample[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
         }
     }
 
@@ -731,12 +403,12 @@ impl Ppo {
                 // Gather the minibatch.
                 for (j, &k) in self.perm[start..start + m].iter().enumerate() {
                     self.mb_obs[j * od..(j + 1) * od]
-                        .copy_from_slice(&self.rollout.obs[k * od..(k + 1) * od]);
+                        .copy_from_slice(&self.rollout.obs()[k * od..(k + 1) * od]);
                     self.mb_actions[j * ad..(j + 1) * ad]
-                        .copy_from_slice(&self.rollout.actions[k * ad..(k + 1) * ad]);
-                    self.mb_old_log_probs[j] = self.rollout.log_probs[k];
-                    self.mb_advantages[j] = self.rollout.advantages[k];
-                    self.mb_returns[j] = self.rollout.returns[k];
+                        .copy_from_slice(&self.rollout.actions()[k * ad..(k + 1) * ad]);
+                    self.mb_old_log_probs[j] = self.rollout.log_probs()[k];
+                    self.mb_advantages[j] = self.rollout.advantages()[k];
+                    self.mb_returns[j] = self.rollout.returns()[k];
                 }
                 let adv = &mut self.mb_advantages[..m];
                 if c.normalize_advantage && m > 1 {
@@ -838,12 +510,12 @@ impl Ppo {
 
 /// `1 − Var(R̂ − V) / Var(R̂)` (NaN when Var(R̂) = 0), SB3's explained variance.
 fn explained_variance(r: &RolloutBuffer) -> f64 {
-    let n = r.returns.len() as f64;
-    let mean = |f: &dyn Fn(usize) -> f64| (0..r.returns.len()).map(f).sum::<f64>() / n;
-    let m_ret = mean(&|i| r.returns[i] as f64);
-    let var_ret = mean(&|i| (r.returns[i] as f64 - m_ret).powi(2));
-    let m_err = mean(&|i| (r.returns[i] - r.values[i]) as f64);
-    let var_err = mean(&|i| ((r.returns[i] - r.values[i]) as f64 - m_err).powi(2));
+    let n = r.returns().len() as f64;
+    let mean = |f: &dyn Fn(usize) -> f64| (0..r.returns().len()).map(f).sum::<f64>() / n;
+    let m_ret = mean(&|i| r.returns()[i] as f64);
+    let var_ret = mean(&|i| (r.returns()[i] as f64 - m_ret).powi(2));
+    let m_err = mean(&|i| (r.returns()[i] - r.values()[i]) as f64);
+    let var_err = mean(&|i| ((r.returns()[i] - r.values()[i]) as f64 - m_err).powi(2));
     if var_ret == 0.0 {
         f64::NAN
     } else {
@@ -855,46 +527,10 @@ impl Agent for Ppo {
     fn name(&self) -> &'static str {
         "ppo"
     }
-
-    /// A stochastic action for one raw observation (converted to f32), clipped and scaled
-    /// onto the box; the observation statistics are not updated.
-    fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
-        let d = self.act_dim;
-        match &self.obs_rms {
-            Some(rms) => {
-                for (i, (o, v)) in self.act_obs.iter_mut().zip(obs).enumerate() {
-                    let z = (*v as f64 - rms.mean[i]) / (rms.var[i] + 1e-8).sqrt();
-                    *o = z.clamp(-CLIP_OBS, CLIP_OBS) as f32;
-                }
-            }
-            None => self.act_obs.copy_from_slice(obs),
-        }
-        let mean = &mut self.act_mean[..d];
-        self.actor.predict(&self.act_obs, 1, mean);
-        diag_gaussian_sample(mean, &self.log_std, &mut self.rng, &mut self.act_sample);
-        for (i, out) in action.iter_mut().enumerate() {
-            *out = unscale(self.act_sample[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
-        }
-    }
-
-    /// PPO is on-policy and learns from its own rollouts, not from a replay buffer.
-    ///
-    /// # Panics
-    /// Always: train PPO with [`crate::train::on_policy::train_ppo`], which calls
-    /// [`Ppo::update`].
-    fn update(&mut self, _replay: &mut dyn crate::replay::ReplayBuffer, _rng: &mut Pcg64Mcg) -> UpdateStats {
-        panic!("PPO is on-policy: train it with train::on_policy::train_ppo, not the off-policy loop")
-    }
-
     fn policy(&self) -> Box<dyn Policy> {
         Box::new(self.snapshot())
     }
-
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        let to_io = |e: crate::nn::NnError| std::io::Error::other(e.to_string());
-        let mut w = w;
-        save_to(&mut w, &self.actor, Some(&self.actor_adam)).map_err(to_io)?;
-        save_to(&mut w, &self.critic, Some(&self.critic_adam)).map_err(to_io)?;
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
         let extra = PpoExtra {
             log_std: bits(&self.log_std),
@@ -904,23 +540,16 @@ impl Agent for Ppo {
             obs_rms: self.obs_rms.as_ref().map(RunningMeanStd::to_bits),
             rng: self.rng.clone(),
         };
-        write_json(w, &extra)
+        persist::save(
+            w,
+            &[(&self.actor, Some(&self.actor_adam)), (&self.critic, Some(&self.critic_adam))],
+            &extra,
+        )
     }
-
     fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
-        let mut r = r;
-        let (actor, actor_adam) = load_from(&mut r).map_err(|e| format!("actor: {e}"))?;
-        let (critic, critic_adam) = load_from(&mut r).map_err(|e| format!("critic: {e}"))?;
-        if actor.spec() != self.actor.spec() || critic.spec() != self.critic.spec() {
-            return Err(format!(
-                "the saved networks are {:?} (actor) and {:?} (critic), but the config builds {:?} and {:?}; load it with the run's own config",
-                actor.spec(),
-                critic.spec(),
-                self.actor.spec(),
-                self.critic.spec()
-            ));
-        }
-        let extra: PpoExtra = read_json(r)?;
+        let (actor_spec, critic_spec) = (self.actor.spec().clone(), self.critic.spec().clone());
+        let slots = [Slot::trained("actor", &actor_spec), Slot::trained("critic", &critic_spec)];
+        let ([actor, critic], extra): (_, PpoExtra) = persist::load_fixed(r, &slots)?;
         let d = self.act_dim;
         if extra.log_std.len() != d || extra.log_std_adam_m.len() != d || extra.log_std_adam_v.len() != d {
             return Err(format!("the saved log σ has {} values, the agent {d}", extra.log_std.len()));
@@ -933,11 +562,8 @@ impl Agent for Ppo {
         {
             return Err("the saved observation statistics do not match normalize_observations / the observation width of the config".into());
         }
-        let missing = || "the checkpoint has no optimizer state".to_string();
-        self.actor_adam = actor_adam.ok_or_else(missing)?;
-        self.critic_adam = critic_adam.ok_or_else(missing)?;
-        self.actor = actor;
-        self.critic = critic;
+        (self.actor, self.actor_adam) = actor.trained();
+        (self.critic, self.critic_adam) = critic.trained();
         let floats = |v: &[u32]| v.iter().map(|&b| f32::from_bits(b)).collect::<Vec<f32>>();
         self.log_std = floats(&extra.log_std);
         self.log_std_adam = Adam::from_state(
@@ -950,6 +576,71 @@ impl Agent for Ppo {
         self.rng = extra.rng;
         self.rollout.clear();
         Ok(())
+    }
+}
+
+impl OnPolicyAgent for Ppo {
+    fn rollout_spec(&self) -> RolloutSpec {
+        let c = &self.config;
+        RolloutSpec { n_envs: c.n_envs, n_steps: c.n_steps, gamma: c.gamma, gae_lambda: c.gae_lambda }
+    }
+
+    /// Width of an observation.
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Width of an action.
+    fn act_dim(&self) -> usize {
+        self.act_dim
+    }
+
+    /// The rollout, writable (what the loop pushes steps into).
+    fn rollout_mut(&mut self) -> &mut RolloutBuffer {
+        &mut self.rollout
+    }
+
+    /// Turns raw observations (`rows × obs_dim`) into network inputs `out`; with
+    /// observation normalization, `update_stats` first adds them to the running statistics.
+    fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
+        if update_stats {
+            if let Some(rms) = self.obs_rms.as_mut() {
+                rms.update(obs);
+            }
+        }
+        prepare_obs(self.obs_rms.as_ref(), obs, out);
+    }
+
+    /// For network inputs `obs` (`n_envs × obs_dim`) draws actions `a ~ N(μ(o), σ²)`
+    /// (unclipped, [−1, 1] units), their log-probabilities and the values V(o).
+    fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
+        let rows = obs.len() / self.obs_dim;
+        let mean = &mut self.act_mean[..rows * self.act_dim];
+        self.actor.predict(obs, rows, mean);
+        diag_gaussian_sample(mean, &self.log_std, &mut self.rng, actions);
+        diag_gaussian_log_prob(mean, &self.log_std, actions, log_probs);
+        self.critic.predict(obs, rows, values);
+    }
+
+    /// V(o) of network inputs `obs` (`rows × obs_dim`) into `out` (`rows`).
+    fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
+        self.critic.predict(obs, out.len(), out);
+    }
+
+    /// Maps policy actions (`rows × act_dim`, [−1, 1] units) to env actions: clipped to
+    /// [−1, 1], then scaled onto the action box.
+    fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
+        let d = self.act_dim;
+        for (a, o) in actions.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            for i in 0..d {
+                o[i] = unscale(a[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
+            }
+        }
+    }
+
+    fn train_on_rollout(&mut self) -> RolloutUpdate {
+        let stats = self.update();
+        RolloutUpdate { stats: UpdateStats::from(stats), gradient_steps: stats.gradient_steps }
     }
 }
 

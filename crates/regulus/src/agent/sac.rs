@@ -24,12 +24,13 @@
 //! [−1, 1] (SB3 stores the scaled action instead — the same numbers).
 
 use super::config_checks::{network_and_discount, soft_update_rate};
-use super::{Agent, Policy, UpdateStats};
+use super::persist::{self, Slot};
+use super::{Agent, OffPolicyAgent, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
-    clip_grad_norm, load_from, mse, polyak_update, save_to, Activation, Adam, AdamConfig, Cache, Mlp,
-    MlpSpec, TanhGaussian,
+    clip_grad_norm, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec, TanhGaussian,
 };
+use crate::policy::Policy;
 use crate::replay::{Batch, ReplayBuffer};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -361,7 +362,56 @@ impl Agent for Sac {
     fn name(&self) -> &'static str {
         "sac"
     }
+    fn policy(&self) -> Box<dyn Policy> {
+        Box::new(SacPolicy::new(self.actor.clone(), &self.low, &self.high))
+    }
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let nets = [
+            (&self.actor, Some(&self.actor_adam)),
+            (&self.q1, Some(&self.q1_adam)),
+            (&self.q2, Some(&self.q2_adam)),
+            (&self.q1_target, None),
+            (&self.q2_target, None),
+        ];
+        let extra = SacExtra {
+            log_alpha_bits: self.log_alpha[0].to_bits(),
+            alpha_adam_step: self.alpha_adam.step_count(),
+            alpha_adam_m_bits: self.alpha_adam.first_moment()[0].to_bits(),
+            alpha_adam_v_bits: self.alpha_adam.second_moment()[0].to_bits(),
+            updates: self.updates,
+            rng: self.rng.clone(),
+        };
+        persist::save(w, &nets, &extra)
+    }
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        let (actor_spec, critic_spec) = (self.actor.spec().clone(), self.q1.spec().clone());
+        let slots = [
+            Slot::trained("actor", &actor_spec),
+            Slot::trained("critic 1", &critic_spec),
+            Slot::trained("critic 2", &critic_spec),
+            Slot::target("target critic 1", &critic_spec),
+            Slot::target("target critic 2", &critic_spec),
+        ];
+        let ([actor, q1, q2, q1_target, q2_target], extra): (_, SacExtra) = persist::load_fixed(r, &slots)?;
+        (self.actor, self.actor_adam) = actor.trained();
+        (self.q1, self.q1_adam) = q1.trained();
+        (self.q2, self.q2_adam) = q2.trained();
+        self.q1_target = q1_target.net;
+        self.q2_target = q2_target.net;
+        self.log_alpha = [f32::from_bits(extra.log_alpha_bits)];
+        self.alpha_adam = Adam::from_state(
+            *self.alpha_adam.config(),
+            extra.alpha_adam_step,
+            vec![f32::from_bits(extra.alpha_adam_m_bits)],
+            vec![f32::from_bits(extra.alpha_adam_v_bits)],
+        );
+        self.updates = extra.updates;
+        self.rng = extra.rng;
+        Ok(())
+    }
+}
 
+impl OffPolicyAgent for Sac {
     fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
         // a ~ π(·|o): a stochastic action from the squashed Gaussian, mapped onto the box.
         self.act_obs.copy_from_slice(obs);
@@ -371,7 +421,6 @@ impl Agent for Sac {
             *out = unscale(a[i], self.low[i], self.high[i]);
         }
     }
-
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
         let (b, od, ad) = (self.config.batch_size, self.obs_dim, self.act_dim);
         let gamma = self.config.gamma as f32;
@@ -496,11 +545,6 @@ impl Agent for Sac {
             grad_norm: grad_norm.sqrt(),
         }
     }
-
-    fn policy(&self) -> Box<dyn Policy> {
-        Box::new(SacPolicy::new(self.actor.clone(), &self.low, &self.high))
-    }
-
     /// Soft Q values include the entropy bonus: V(s′) = E[Q − α log π] ≤ Q_max + α·d·ln 2
     /// (no density on [−1, 1]ᵈ has more entropy than the uniform one), so
     /// Q_max ≤ (r⁺ + γ·α·d·ln 2)/(1 − γ), with the current α.
@@ -508,71 +552,6 @@ impl Agent for Sac {
         let gamma = self.config.gamma;
         let bonus = gamma * self.ent_coef() * self.act_dim as f64 * std::f64::consts::LN_2;
         super::discounted_return_bound(reward_bound.max(0.0) + bonus, gamma)
-    }
-
-    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        let to_io = |e: crate::nn::NnError| std::io::Error::other(e.to_string());
-        let mut w = w;
-        save_to(&mut w, &self.actor, Some(&self.actor_adam)).map_err(to_io)?;
-        save_to(&mut w, &self.q1, Some(&self.q1_adam)).map_err(to_io)?;
-        save_to(&mut w, &self.q2, Some(&self.q2_adam)).map_err(to_io)?;
-        save_to(&mut w, &self.q1_target, None).map_err(to_io)?;
-        save_to(&mut w, &self.q2_target, None).map_err(to_io)?;
-        let extra = SacExtra {
-            log_alpha_bits: self.log_alpha[0].to_bits(),
-            alpha_adam_step: self.alpha_adam.step_count(),
-            alpha_adam_m_bits: self.alpha_adam.first_moment()[0].to_bits(),
-            alpha_adam_v_bits: self.alpha_adam.second_moment()[0].to_bits(),
-            updates: self.updates,
-            rng: self.rng.clone(),
-        };
-        write_json(w, &extra)
-    }
-
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
-        let mut r = r;
-        let mut nets = Vec::with_capacity(5);
-        for what in ["actor", "critic 1", "critic 2", "target critic 1", "target critic 2"] {
-            nets.push(load_from(&mut r).map_err(|e| format!("{what}: {e}"))?);
-        }
-        let specs_ok = nets[0].0.spec() == self.actor.spec()
-            && nets[1..].iter().all(|(n, _)| n.spec() == self.q1.spec());
-        if !specs_ok {
-            return Err(format!(
-                "the saved networks are {:?} (actor) and {:?} (critic), but the config builds {:?} and {:?}; load it with the run's own config",
-                nets[0].0.spec(),
-                nets[1].0.spec(),
-                self.actor.spec(),
-                self.q1.spec()
-            ));
-        }
-        let extra: SacExtra = read_json(r)?;
-        let mut nets = nets.into_iter();
-        let mut next = || nets.next().expect("five networks were read");
-        let (actor, actor_adam) = next();
-        let (q1, q1_adam) = next();
-        let (q2, q2_adam) = next();
-        let (q1_target, _) = next();
-        let (q2_target, _) = next();
-        let missing = || "the checkpoint has no optimizer state".to_string();
-        self.actor_adam = actor_adam.ok_or_else(missing)?;
-        self.q1_adam = q1_adam.ok_or_else(missing)?;
-        self.q2_adam = q2_adam.ok_or_else(missing)?;
-        self.actor = actor;
-        self.q1 = q1;
-        self.q2 = q2;
-        self.q1_target = q1_target;
-        self.q2_target = q2_target;
-        self.log_alpha = [f32::from_bits(extra.log_alpha_bits)];
-        self.alpha_adam = Adam::from_state(
-            *self.alpha_adam.config(),
-            extra.alpha_adam_step,
-            vec![f32::from_bits(extra.alpha_adam_m_bits)],
-            vec![f32::from_bits(extra.alpha_adam_v_bits)],
-        );
-        self.updates = extra.updates;
-        self.rng = extra.rng;
-        Ok(())
     }
 }
 
@@ -586,26 +565,6 @@ struct SacExtra {
     alpha_adam_v_bits: u32,
     updates: u64,
     rng: Pcg64Mcg,
-}
-
-/// Writes `value` as length-prefixed JSON.
-pub(crate) fn write_json<T: Serialize>(w: &mut dyn Write, value: &T) -> std::io::Result<()> {
-    let bytes = serde_json::to_vec(value).map_err(std::io::Error::other)?;
-    w.write_all(&(bytes.len() as u64).to_le_bytes())?;
-    w.write_all(&bytes)
-}
-
-/// Reads what [`write_json`] wrote.
-pub(crate) fn read_json<T: serde::de::DeserializeOwned>(r: &mut dyn Read) -> Result<T, String> {
-    let mut len = [0u8; 8];
-    r.read_exact(&mut len).map_err(|e| format!("agent state: {e}"))?;
-    let len = u64::from_le_bytes(len);
-    if len > 1 << 30 {
-        return Err(format!("agent state: a section of {len} bytes is not plausible (corrupt file?)"));
-    }
-    let mut bytes = vec![0u8; len as usize];
-    r.read_exact(&mut bytes).map_err(|e| format!("agent state: {e}"))?;
-    serde_json::from_slice(&bytes).map_err(|e| format!("agent state: {e}"))
 }
 
 /// The deterministic SAC policy: `tanh(μ(o))` mapped onto the action box.

@@ -54,11 +54,12 @@
 use super::actor_critic::{ActionBox, ActionNoise, DeterministicPolicy};
 use super::config_checks::{network_and_discount, soft_update_rate};
 use super::dqn::QLoss;
-use super::{Agent, Policy, UpdateStats};
+use super::persist::{self, Slot};
+use super::{Agent, OffPolicyAgent, UpdateStats};
 use crate::nn::{
-    clip_grad_norm, huber, load_from, mse, polyak_update, save_to, Activation, Adam, AdamConfig, Cache, Mlp,
-    MlpSpec,
+    clip_grad_norm, huber, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
 };
+use crate::policy::Policy;
 use crate::replay::{Batch, ReplayBuffer};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -749,13 +750,9 @@ impl Td3 {
     }
 
     fn save_state(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        let to_io = |e: crate::nn::NnError| std::io::Error::other(e.to_string());
-        let mut w = w;
-        save_to(&mut w, &self.actor, Some(&self.actor_adam)).map_err(to_io)?;
-        save_to(&mut w, &self.actor_target, None).map_err(to_io)?;
+        let mut nets = vec![(&self.actor, Some(&self.actor_adam)), (&self.actor_target, None)];
         for c in &self.critics {
-            save_to(&mut w, &c.net, Some(&c.adam)).map_err(to_io)?;
-            save_to(&mut w, &c.target, None).map_err(to_io)?;
+            nets.extend([(&c.net, Some(&c.adam)), (&c.target, None)]);
         }
         let state = SavedState {
             rng: self.rng.clone(),
@@ -763,44 +760,18 @@ impl Td3 {
             last_actor_loss_bits: self.last_actor_loss.to_bits(),
             noise_bits: self.noise_state.iter().map(|v| v.to_bits()).collect(),
         };
-        let bytes = serde_json::to_vec(&state).map_err(std::io::Error::other)?;
-        w.write_all(&(bytes.len() as u64).to_le_bytes())?;
-        w.write_all(&bytes)
+        persist::save(w, &nets, &state)
     }
 
     fn load_state(&mut self, r: &mut dyn Read) -> Result<(), String> {
-        let mut r = r;
-        let mismatch = |what: &str, found: &MlpSpec, expected: &MlpSpec| {
-            format!(
-                "the saved {what} is {found:?}, but the config builds {expected:?}; load it with the run's own config"
-            )
-        };
-        let mut read_net =
-            |what: &str, expected: &MlpSpec, with_adam: bool| -> Result<(Mlp, Option<Adam>), String> {
-                let (net, adam) = load_from(&mut r).map_err(|e| format!("{what}: {e}"))?;
-                if net.spec() != expected {
-                    return Err(mismatch(what, net.spec(), expected));
-                }
-                if with_adam && adam.is_none() {
-                    return Err(format!("{what}: the checkpoint has no optimizer state"));
-                }
-                Ok((net, adam))
-            };
         let actor_spec = self.actor.spec().clone();
         let critic_spec = self.critics[0].net.spec().clone();
-        let (actor, actor_adam) = read_net("actor", &actor_spec, true)?;
-        let (actor_target, _) = read_net("target actor", &actor_spec, false)?;
-        let mut critics = Vec::with_capacity(self.critics.len());
-        for j in 0..self.critics.len() {
-            let (net, adam) = read_net(&format!("critic {}", j + 1), &critic_spec, true)?;
-            let (target, _) = read_net(&format!("target critic {}", j + 1), &critic_spec, false)?;
-            critics.push((net, adam.expect("checked"), target));
+        let mut slots = vec![Slot::trained("actor", &actor_spec), Slot::target("target actor", &actor_spec)];
+        for j in 1..=self.critics.len() {
+            slots.push(Slot::trained(format!("critic {j}"), &critic_spec));
+            slots.push(Slot::target(format!("target critic {j}"), &critic_spec));
         }
-        let mut len = [0u8; 8];
-        r.read_exact(&mut len).map_err(|e| format!("agent state: {e}"))?;
-        let mut bytes = vec![0u8; u64::from_le_bytes(len) as usize];
-        r.read_exact(&mut bytes).map_err(|e| format!("agent state: {e}"))?;
-        let state: SavedState = serde_json::from_slice(&bytes).map_err(|e| format!("agent state: {e}"))?;
+        let (nets, state): (_, SavedState) = persist::load(r, &slots)?;
         if state.noise_bits.len() != self.noise_state.len() {
             return Err(format!(
                 "agent state: the saved noise has {} coordinates, the action has {}",
@@ -808,13 +779,13 @@ impl Td3 {
                 self.noise_state.len()
             ));
         }
-        self.actor = actor;
-        self.actor_adam = actor_adam.expect("checked");
-        self.actor_target = actor_target;
-        for (c, (net, adam, target)) in self.critics.iter_mut().zip(critics) {
-            c.net = net;
-            c.adam = adam;
-            c.target = target;
+        let mut nets = nets.into_iter();
+        let mut next = || nets.next().expect("load reads one network per slot");
+        (self.actor, self.actor_adam) = next().trained();
+        self.actor_target = next().net;
+        for c in self.critics.iter_mut() {
+            (c.net, c.adam) = next().trained();
+            c.target = next().net;
         }
         self.rng = state.rng;
         self.updates = state.updates;
@@ -835,35 +806,31 @@ impl Agent for Td3 {
     fn name(&self) -> &'static str {
         self.name
     }
-
-    fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
-        self.explore(obs, action);
-    }
-
     /// Restarts the Ornstein-Uhlenbeck process at 0 (SB3's `reset` of its action noise at
     /// every episode start); Gaussian noise has no state.
     fn on_episode_start(&mut self) {
         self.noise_state.fill(0.0);
     }
+    fn policy(&self) -> Box<dyn Policy> {
+        Box::new(self.snapshot(&self.name.to_uppercase()))
+    }
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        self.save_state(w)
+    }
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+        self.load_state(r)
+    }
+}
 
+impl OffPolicyAgent for Td3 {
+    fn act_explore(&mut self, obs: &[f32], _step: u64, action: &mut [f64]) {
+        self.explore(obs, action);
+    }
     /// r⁺/(1 − γ): every critic estimates a plain discounted return.
     fn q_bound(&self, reward_bound: f64) -> Option<f64> {
         super::discounted_return_bound(reward_bound, self.config.gamma)
     }
-
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
         self.learn(replay, rng)
-    }
-
-    fn policy(&self) -> Box<dyn Policy> {
-        Box::new(self.snapshot(&self.name.to_uppercase()))
-    }
-
-    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
-        self.save_state(w)
-    }
-
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
-        self.load_state(r)
     }
 }

@@ -9,9 +9,9 @@
 //! policies act in the env's [-1, 1] units, so the blend is the same in physical units. The
 //! RL agent is trained on its own, without the blend (thesis §2.9).
 
-use crate::agent::Policy;
 use crate::env::EnvError;
 use crate::plant::{wrap_angle, Plant, VarKind};
+use crate::policy::Policy;
 
 /// LF(θ) = exp(−gain · |θ|^power), with θ wrapped to (−π, π]; the thesis uses gain 2.6 and
 /// power 6.

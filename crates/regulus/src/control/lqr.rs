@@ -11,9 +11,9 @@
 
 use super::linearize::{linearize, Linearization};
 use super::riccati::{care, dare, RiccatiError, RiccatiSolution};
-use crate::agent::Policy;
 use crate::env::{Env, EnvError, Space};
 use crate::plant::{wrap_angle, Equilibrium, Plant, VarKind};
+use crate::policy::Policy;
 use nalgebra::{Complex, DMatrix};
 
 /// Continuous or discrete design.
@@ -26,6 +26,18 @@ pub enum Design {
         /// The sampling interval.
         dt: f64,
     },
+}
+
+impl Design {
+    /// A discrete design at `dt` (default: the env's control interval `env_dt`) when
+    /// `discrete`, else the continuous one.
+    pub fn choose(discrete: bool, dt: Option<f64>, env_dt: f64) -> Self {
+        if discrete {
+            Design::Discrete { dt: dt.unwrap_or(env_dt) }
+        } else {
+            Design::Continuous
+        }
+    }
 }
 
 /// Why an LQR could not be designed.

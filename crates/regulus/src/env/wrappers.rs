@@ -3,6 +3,7 @@
 //! everything it does not change.
 
 use super::{Action, Env, EnvError, Info, ResetOptions, Space, Step, Task};
+use crate::nn::RunningMeanStd;
 use crate::plant::Plant;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -378,9 +379,7 @@ observation_wrapper!(ObservationNoise);
 /// observation seen while `training` is on.
 pub struct NormalizeObservation {
     inner: Box<dyn Env>,
-    mean: Vec<f64>,
-    var: Vec<f64>,
-    count: f64,
+    stats: RunningMeanStd,
     epsilon: f64,
     /// Whether new observations update the statistics (turn off for evaluation).
     pub training: bool,
@@ -391,21 +390,12 @@ impl NormalizeObservation {
     /// Wraps `inner` with ε = 1e-8.
     pub fn new(inner: Box<dyn Env>) -> Self {
         let dim = inner.observation_space().dim();
-        Self {
-            inner,
-            mean: vec![0.0; dim],
-            var: vec![1.0; dim],
-            // Gymnasium's RunningMeanStd starts with a pseudo-count of 1e-4.
-            count: 1e-4,
-            epsilon: 1e-8,
-            training: true,
-            buffer: vec![0.0; dim],
-        }
+        Self { inner, stats: RunningMeanStd::new(dim), epsilon: 1e-8, training: true, buffer: vec![0.0; dim] }
     }
 
     /// The running mean and variance.
     pub fn statistics(&self) -> (&[f64], &[f64]) {
-        (&self.mean, &self.var)
+        (self.stats.mean(), self.stats.var())
     }
 
     fn on_reset(&mut self, _seed: Option<u64>) {}
@@ -413,16 +403,10 @@ impl NormalizeObservation {
     fn transform(&mut self) {
         let obs = self.inner.observation();
         if self.training {
-            // Chan et al.'s parallel update with a batch of one, as RunningMeanStd does.
-            let total = self.count + 1.0;
-            for ((mean, var), o) in self.mean.iter_mut().zip(&mut self.var).zip(obs) {
-                let delta = o - *mean;
-                *mean += delta / total;
-                *var = (*var * self.count + delta * delta * self.count / total) / total;
-            }
-            self.count = total;
+            self.stats.update(obs);
         }
-        for (((b, o), mean), var) in self.buffer.iter_mut().zip(obs).zip(&self.mean).zip(&self.var) {
+        let (mean, var) = (self.stats.mean(), self.stats.var());
+        for (((b, o), mean), var) in self.buffer.iter_mut().zip(obs).zip(mean).zip(var) {
             *b = (o - mean) / (var + self.epsilon).sqrt();
         }
     }

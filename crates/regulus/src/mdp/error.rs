@@ -8,6 +8,11 @@ use std::path::PathBuf;
 /// Everything that can go wrong while building, reading or solving a finite MDP.
 #[derive(Debug, thiserror::Error)]
 pub enum MdpError {
+    /// A problem or solver request that cannot be served (an unknown file type or method, a
+    /// setting that does not apply); the message says what to give instead.
+    #[error("{0}")]
+    Problem(String),
+
     /// The discount factor is outside `[0, 1)` or not a number.
     #[error("discount factor γ = {gamma} is invalid: it must be a finite number in [0, 1) (e.g. 0.9); γ = 1 is refused because the solvers' convergence guarantees need γ < 1")]
     InvalidGamma {

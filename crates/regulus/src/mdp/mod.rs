@@ -7,6 +7,8 @@
 //! * Exact solvers: [`value_iteration`], [`policy_iteration`], [`lp`] (the slides' linear
 //!   program). They agree to round-off on every MDP.
 //! * [`tabular`]: Q-learning (thesis eq. 2.8) and SARSA, which only sample the model.
+//! * [`problem`]: loading a problem by name or file and solving it by any method (what the
+//!   CLI's `regulus solve` and Python's `regulus.solve` share).
 //!
 //! ```
 //! use regulus::mdp::{gridworld::Gridworld, value_iteration::{value_iteration, ValueIterationConfig}};
@@ -22,6 +24,7 @@ pub mod gridworld;
 pub mod lp;
 pub mod model;
 pub mod policy_iteration;
+pub mod problem;
 pub mod tabular;
 pub mod value_iteration;
 

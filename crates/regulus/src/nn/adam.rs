@@ -35,11 +35,11 @@ impl Default for AdamConfig {
 
 /// Adam's state for one parameter vector: the moment estimates and the step count.
 ///
-/// Both moments live in one buffer, m from [`M_AT`] and v 2 KiB further modulo 4 KiB. Large
+/// Both moments live in one buffer, m from a fixed offset and v 2 KiB further modulo 4 KiB. Large
 /// vectors are page-aligned by the allocator at the same offset, so separate `Vec`s for the
 /// parameters, the gradients, m and v put element i of all four at the same address modulo
-/// 4 KiB; the processor then takes each load of v[i] or p[i] for a read of the store to m[i] or
-/// v[i] just before it ("4K aliasing") and waits for it: one step over the 67,586 parameters of
+/// 4 KiB; the processor then takes each load of v\[i\] or p\[i\] for a read of the store to
+/// m\[i\] or v\[i\] just before it ("4K aliasing") and waits for it: one step over the 67,586 parameters of
 /// a 4-256-256-2 network took 222 µs that way against 56 µs with the moments staggered.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Adam {

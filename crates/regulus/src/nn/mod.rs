@@ -46,10 +46,12 @@
 mod adam;
 mod error;
 mod heads;
+mod init;
 mod loss;
 mod matmul;
 mod mlp;
 mod norm;
+mod running_mean_std;
 mod serialize;
 mod update;
 
@@ -59,7 +61,9 @@ pub use heads::{
     diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward, diag_gaussian_sample,
     dueling_backward, dueling_forward, TanhGaussian, LOG_STD_MAX, LOG_STD_MIN,
 };
+pub use init::orthogonal_init;
 pub use loss::{huber, mse};
 pub use mlp::{Activation, Cache, LayerInfo, Mlp, MlpSpec};
+pub use running_mean_std::RunningMeanStd;
 pub use serialize::{load, load_from, save, save_to, FORMAT_VERSION, MAGIC};
 pub use update::{clip_grad_norm, clip_grad_norm_many, polyak_update};

@@ -30,8 +30,8 @@
 //! [`load_from`] reads exactly one network, so several can follow each other in one stream.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, ErrorKind, Read, Write};
-use std::path::{Path, PathBuf};
+use std::io::{BufReader, ErrorKind, Read, Write};
+use std::path::Path;
 
 use super::{Activation, Adam, AdamConfig, Mlp, MlpSpec, NnError};
 
@@ -271,29 +271,13 @@ pub fn load_from(r: &mut impl Read) -> Result<(Mlp, Option<Adam>), NnError> {
     Ok((mlp, adam))
 }
 
-/// The temporary file a save writes before renaming it over `path`.
-fn temp_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_os_string()).unwrap_or_default();
-    name.push(format!(".tmp{}", std::process::id()));
-    path.with_file_name(name)
-}
-
-/// Saves to `path` atomically: writes a temporary file beside it, syncs it, and renames it
-/// over `path`, so a crash leaves either the old file or the new one, never half of one.
+/// Saves to `path` atomically ([`crate::files::write_atomic`]): a crash leaves either the old
+/// file or the new one, never half of one.
 pub fn save(path: impl AsRef<Path>, mlp: &Mlp, adam: Option<&Adam>) -> Result<(), NnError> {
     let path = path.as_ref();
-    let tmp = temp_path(path);
-    let result = (|| {
-        let mut w = BufWriter::new(File::create(&tmp)?);
-        save_to(&mut w, mlp, adam)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)?;
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
+    let mut bytes = Vec::new();
+    let result = save_to(&mut bytes, mlp, adam)
+        .and_then(|()| crate::files::write_atomic(path, &bytes).map_err(NnError::from));
     result.map_err(|e: NnError| NnError::File { path: path.to_path_buf(), source: Box::new(e) })
 }
 

@@ -29,6 +29,7 @@
 //! be one section of a larger checkpoint stream.
 
 mod prioritized;
+mod rollout;
 mod storage;
 mod sum_tree;
 mod uniform;
@@ -39,6 +40,7 @@ use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
 pub use prioritized::{ProportionalReplay, RankReplay};
+pub use rollout::{compute_gae, RolloutBuffer};
 pub use sum_tree::SumTree;
 pub use uniform::UniformReplay;
 

@@ -10,7 +10,7 @@
 use super::figure::{Curve, Figure, Panel};
 use super::StudyError;
 use crate::agent::dqn::{Dqn, DqnConfig};
-use crate::agent::Agent;
+use crate::agent::OffPolicyAgent;
 use crate::env::{Action, Env, ResetOptions};
 use crate::mdp::env::MdpEnv;
 use crate::mdp::value_iteration::{value_iteration, ValueIterationConfig};

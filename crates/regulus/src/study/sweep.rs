@@ -5,9 +5,9 @@
 //! horizon or at a termination (the cart-pole's track or fall limits), so a policy that drops
 //! the pole stops collecting the offset reward.
 
-use crate::agent::{rollout, Policy};
 use crate::control::hybrid::LinearityFactor;
 use crate::env::{Env, EnvError, ResetOptions};
+use crate::policy::{rollout, Policy};
 
 /// The angles from −`max_deg` to +`max_deg` in steps of `step_deg`, in degrees (the thesis:
 /// 45 and 0.5, 181 angles).

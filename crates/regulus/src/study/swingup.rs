@@ -6,11 +6,11 @@
 //! while the continuous design of the Furuta pendulum is not at 25 ms (see
 //! [`crate::control::lqr::Lqr::sampled_spectral_radius`]).
 
-use crate::agent::{rollout, Policy, Trajectory};
 use crate::control::hybrid::{HybridPolicy, LinearityFactor};
 use crate::control::lqr::{Design, LqrPolicy};
 use crate::env::{Env, ResetOptions};
 use crate::plant::wrap_angle;
+use crate::policy::{rollout, Policy, Trajectory};
 use serde::Serialize;
 
 /// How close to upright, and for how much of the episode's end, counts as "held".
@@ -130,7 +130,7 @@ fn run_one(
         Start::Random(seed) => rollout(env, policy, task.horizon, Some(seed), &ResetOptions::default())?,
     };
     let total_cost = trajectory.steps.iter().map(|s| task.offset - s.reward).sum();
-    let within = |s: &crate::agent::Transition| wrap_angle(s.state[pole]).abs() <= HELD_TOLERANCE_RAD;
+    let within = |s: &crate::policy::Transition| wrap_angle(s.state[pole]).abs() <= HELD_TOLERANCE_RAD;
     let n = trajectory.steps.len();
     let tail = ((n as f64 * HELD_FRACTION).ceil() as usize).max(1);
     let held_upright = n == task.horizon && trajectory.steps[n - tail..].iter().all(within);

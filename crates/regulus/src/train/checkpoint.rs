@@ -2,11 +2,12 @@
 //!
 //! Layout (little-endian): magic `RGCKPT\0\0`, format version (u32), then three sections,
 //! each a u64 byte length followed by its bytes: a JSON header (the [`LoopState`] and the
-//! agent's name), the agent's own bytes ([`Agent::save`]), the replay buffer's bytes. The file
-//! is written to a temporary sibling and renamed into place, so a crash mid-write leaves the
+//! agent's name), the agent's own bytes ([`Agent::save`]), the replay buffer's bytes (empty
+//! for on-policy agents, which keep none). The file
+//! is written atomically ([`crate::files::write_atomic`]), so a crash mid-write leaves the
 //! previous checkpoint intact.
 
-use super::{io_err, LoopState, TrainError};
+use super::{io_err, write_file, LoopState, TrainError};
 use crate::agent::Agent;
 use crate::replay::{load_replay, ReplayBuffer};
 use std::io::Read;
@@ -14,14 +15,6 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"RGCKPT\0\0";
 const VERSION: u32 = 1;
-
-/// Writes `contents` to `path` through a temporary file and a rename.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), TrainError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&temp, contents).map_err(io_err(format!("writing {}", temp.display())))?;
-    std::fs::rename(&temp, path).map_err(io_err(format!("moving {} into place", path.display())))
-}
 
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Header {
@@ -34,11 +27,12 @@ fn section(out: &mut Vec<u8>, bytes: &[u8]) {
     out.extend_from_slice(bytes);
 }
 
-/// Saves the agent, the replay buffer and the loop state to `path`, atomically.
+/// Saves the agent, its replay buffer (off-policy agents) and the loop state to `path`,
+/// atomically.
 pub fn save(
     path: &Path,
     agent: &dyn Agent,
-    replay: &dyn ReplayBuffer,
+    replay: Option<&dyn ReplayBuffer>,
     state: &LoopState,
 ) -> Result<(), TrainError> {
     let header = serde_json::to_vec(&Header { agent: agent.name().to_string(), state: state.clone() })
@@ -46,21 +40,23 @@ pub fn save(
     let mut agent_bytes = Vec::new();
     agent.save(&mut agent_bytes).map_err(io_err("serializing the agent"))?;
     let mut replay_bytes = Vec::new();
-    replay.save(&mut replay_bytes).map_err(io_err("serializing the replay buffer"))?;
+    if let Some(replay) = replay {
+        replay.save(&mut replay_bytes).map_err(io_err("serializing the replay buffer"))?;
+    }
     let mut out = Vec::with_capacity(24 + header.len() + agent_bytes.len() + replay_bytes.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&VERSION.to_le_bytes());
     section(&mut out, &header);
     section(&mut out, &agent_bytes);
     section(&mut out, &replay_bytes);
-    write_atomic(path, &out)
+    write_file(path, &out)
 }
 
 /// What [`load`] restores besides the agent.
 pub struct Restored {
     /// The loop's counters and generator.
     pub state: LoopState,
-    /// The replay buffer, when asked for.
+    /// The replay buffer, when asked for (and the checkpoint holds one).
     pub replay: Option<Box<dyn ReplayBuffer>>,
 }
 
@@ -81,7 +77,8 @@ fn read_section<'a>(bytes: &mut &'a [u8], what: &str) -> Result<&'a [u8], String
     Ok(data)
 }
 
-/// Loads a checkpoint into `agent` (built with the run's config) and returns the rest.
+/// Loads a checkpoint into `agent` (built with the run's config) and returns the rest; with
+/// `with_replay`, the replay buffer it must hold.
 pub fn load(path: &Path, agent: &mut dyn Agent, with_replay: bool) -> Result<Restored, TrainError> {
     let fail = |message: String| TrainError::Checkpoint { path: path.to_path_buf(), message };
     let mut file = std::fs::File::open(path).map_err(|e| fail(format!("cannot open it: {e}")))?;
@@ -103,7 +100,12 @@ pub fn load(path: &Path, agent: &mut dyn Agent, with_replay: bool) -> Result<Res
     let agent_bytes = read_section(&mut rest, "agent").map_err(fail)?;
     agent.load(&mut &agent_bytes[..]).map_err(|e| fail(format!("agent: {e}")))?;
     let replay_bytes = read_section(&mut rest, "replay").map_err(fail)?;
-    let replay = if with_replay {
+    let replay = if with_replay && replay_bytes.is_empty() {
+        return Err(fail(format!(
+            "it holds no replay buffer, so the off-policy {} run cannot continue from it",
+            agent.name()
+        )));
+    } else if with_replay {
         Some(load_replay(&mut &replay_bytes[..]).map_err(|e| fail(format!("replay buffer: {e}")))?)
     } else {
         None

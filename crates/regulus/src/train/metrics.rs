@@ -123,7 +123,7 @@ impl MetricsLog {
                 }
             }
             let text = kept.join("\n") + "\n";
-            crate::train::checkpoint::write_atomic(&path, text.as_bytes())?;
+            crate::train::write_file(&path, text.as_bytes())?;
             let file = OpenOptions::new()
                 .append(true)
                 .open(&path)

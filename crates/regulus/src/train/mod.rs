@@ -1,46 +1,33 @@
-//! The training loop for off-policy agents (DQN, DDPG, TD3, SAC), with evaluation, metrics,
-//! a stop criterion and checkpoints that resume bit-exactly.
+//! Training: the two loops and what they share.
 //!
-//! The loop, per environment step (SB3's `OffPolicyAlgorithm` order):
-//! 0. at every env reset, tell the agent a new episode starts ([`Agent::on_episode_start`]:
-//!    DDPG's and TD3's Ornstein-Uhlenbeck noise restarts from 0, as in SB3);
-//! 1. act: uniformly at random during the first `learning_starts` steps, then the agent's
-//!    exploring action;
-//! 2. step the env and store (o, a, r, o′, terminated) — truncation is *not* terminal, so
-//!    targets bootstrap through time limits;
-//! 3. every `train_freq` steps after warm-up, run `gradient_steps` updates;
-//! 4. every `eval_every` steps, run `eval_episodes` deterministic episodes on a separate env;
-//!    stop when their mean return reaches `stop_return` (the thesis stops there, §3.2).
+//! | | drives | loop |
+//! |---|---|---|
+//! | [`off_policy`] | [`OffPolicyAgent`](crate::agent::OffPolicyAgent): DQN, DDPG, TD3, SAC | per env step: act, store, update from replay |
+//! | [`on_policy`] | [`OnPolicyAgent`](crate::agent::OnPolicyAgent): PPO | per rollout: collect on a vector env, advantages, update |
 //!
-//! Over-estimation check (thesis Fig. 11): when the env knows a reward bound r_max
-//! ([`Env::reward_bound`]) and the agent a Q bound for it ([`Agent::q_bound`], r⁺/(1 − γ)),
-//! every window of `log_updates_every` updates — the rows of `updates.csv` — compares the
-//! mean Q of each critic with that bound. No true Q value exceeds it, so a window above it is
-//! over-estimation, not noise; the first such window is recorded once per run
-//! ([`QOverestimate`]: `warnings.csv`, [`Progress::q_overestimate`],
-//! [`TrainSummary::q_overestimate`], and the checkpoint, so a resumed run does not repeat it).
-//!
-//! Every episode starts from a reset seeded by the loop's own generator, so the env's internal
-//! generator never needs saving; checkpoints are taken at episode boundaries and hold the
-//! networks, optimizers, replay buffer, generator states and counters.
+//! Both evaluate, report progress, stop at `stop_return`, log (`metrics`) and checkpoint
+//! (`checkpoint`) through the same pieces, and resume bit-exactly from their checkpoints.
+//! [`run`] builds a whole run (env, agent, directory) from a [`run::TrainConfig`];
+//! [`overrides`] applies `--set KEY=VALUE` to one.
 
 pub mod checkpoint;
 pub mod metrics;
+pub mod off_policy;
 pub mod on_policy;
 pub mod overrides;
+pub mod presets;
 pub mod run;
+mod shared;
 
-use crate::agent::{to_env_action, Agent, Policy};
-use crate::env::{Env, EnvError, ResetOptions, Space};
-use crate::replay::ReplayBuffer;
-use metrics::{EpisodeRecord, EvalRecord, MetricsLog, UpdateRecord};
-use rand::{Rng, SeedableRng};
+use crate::env::{Env, EnvError, Space};
+use crate::policy::Policy;
+use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
-use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-/// Settings of the loop, shared by every off-policy agent.
+/// Settings of the training loops (the on-policy loop reads `total_steps`, the evaluation,
+/// stop and checkpoint settings; its rollout shape is the agent's).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoopConfig {
@@ -139,6 +126,11 @@ pub(crate) fn io_err(context: impl Into<String>) -> impl FnOnce(std::io::Error) 
     move |source| TrainError::Io { context, source }
 }
 
+/// Writes a whole file atomically ([`crate::files::write_atomic`]).
+pub(crate) fn write_file(path: &Path, contents: &[u8]) -> Result<(), TrainError> {
+    crate::files::write_atomic(path, contents).map_err(io_err(format!("writing {}", path.display())))
+}
+
 /// The first window of updates whose mean Q, under one critic, exceeded the largest
 /// discounted return the env's rewards allow.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -151,7 +143,8 @@ pub struct QOverestimate {
     pub critic: usize,
     /// The window's mean Q under that critic.
     pub mean_q: f64,
-    /// The bound it exceeded ([`Agent::q_bound`] of the env's [`Env::reward_bound`]).
+    /// The bound it exceeded ([`crate::agent::OffPolicyAgent::q_bound`] of the env's
+    /// [`Env::reward_bound`]).
     pub bound: f64,
 }
 
@@ -219,7 +212,7 @@ impl LoopState {
     }
 }
 
-/// The outcome of [`train`].
+/// The outcome of a training loop.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainSummary {
     /// Env steps taken in total.
@@ -239,14 +232,14 @@ pub struct TrainSummary {
 }
 
 /// The returns of `episodes` deterministic episodes of `policy`, each from a reset seeded with
-/// `seed + k` ([`crate::agent::run_episodes`]; [`mean_std`] summarizes them).
+/// `seed + k` ([`crate::policy::run_episodes`]; [`mean_std`] summarizes them).
 pub fn evaluate(
     env: &mut dyn Env,
     policy: &mut dyn Policy,
     episodes: usize,
     seed: u64,
 ) -> Result<Vec<f64>, EnvError> {
-    Ok(crate::agent::run_episodes(env, policy, episodes, seed)?.returns)
+    Ok(crate::policy::run_episodes(env, policy, episodes, seed)?.returns)
 }
 
 /// Mean and (population) standard deviation.
@@ -280,199 +273,6 @@ impl RunDir {
     pub fn file(&self, name: &str) -> PathBuf {
         self.path.join(name)
     }
-}
-
-/// Runs (or continues, from `state`) the off-policy loop.
-#[allow(clippy::too_many_arguments)]
-pub fn train(
-    config: &LoopConfig,
-    env: &mut dyn Env,
-    eval_env: &mut dyn Env,
-    agent: &mut dyn Agent,
-    replay: &mut dyn ReplayBuffer,
-    state: &mut LoopState,
-    run: Option<&RunDir>,
-    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
-) -> Result<TrainSummary, TrainError> {
-    config.validate()?;
-    let started = std::time::Instant::now();
-    let mut log = match run {
-        Some(dir) => Some(MetricsLog::open(&dir.path, state.step)?),
-        None => None,
-    };
-    let space = env.action_space().clone();
-    let act_dim = space.dim();
-    let mut action = vec![0.0; act_dim];
-    let mut action_f32 = vec![0.0f32; act_dim];
-    let (obs, _) = env.reset(Some(state.rng.random()), &ResetOptions::default())?;
-    let mut obs: Vec<f32> = obs.iter().map(|&v| v as f32).collect();
-    agent.on_episode_start();
-    let mut next_obs = obs.clone();
-    let (mut episode_return, mut episode_len) = (0.0, 0u64);
-    let mut since_checkpoint = 0u64;
-    let mut pending: Vec<UpdateRecord> = Vec::new();
-    let mut last_eval_step = state.step - state.step % config.eval_every.max(1);
-    let mut stopped = state.stopped;
-    let mut interrupted = false;
-    let reward_bound = env.reward_bound();
-    while state.step < config.total_steps && !stopped {
-        // 1. Act.
-        if state.step < config.learning_starts {
-            space.sample(&mut state.rng, &mut action);
-        } else {
-            agent.act_explore(&obs, state.step, &mut action);
-        }
-        // 2. Step and store.
-        let step = env.step(to_env_action(&space, &action))?;
-        for (d, s) in next_obs.iter_mut().zip(step.obs) {
-            *d = *s as f32;
-        }
-        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
-        for (d, s) in action_f32.iter_mut().zip(&action) {
-            *d = *s as f32;
-        }
-        replay.push(&obs, &action_f32, reward as f32, &next_obs, terminated);
-        state.step += 1;
-        since_checkpoint += 1;
-        episode_return += reward;
-        episode_len += 1;
-        obs.copy_from_slice(&next_obs);
-        agent.on_step(state.step);
-
-        // 3. Learn.
-        if state.step > config.learning_starts && state.step % config.train_freq == 0 && !replay.is_empty() {
-            for _ in 0..config.gradient_steps {
-                let stats = agent.update(replay, &mut state.rng);
-                state.updates += 1;
-                pending.push(UpdateRecord {
-                    step: state.step,
-                    updates: state.updates,
-                    ..UpdateRecord::from(stats)
-                });
-                if pending.len() as u64 >= config.log_updates_every {
-                    close_window(&pending, agent, reward_bound, state, log.as_mut())?;
-                    pending.clear();
-                }
-            }
-        }
-
-        // 4. Evaluate.
-        if config.eval_every > 0 && state.step >= last_eval_step + config.eval_every {
-            last_eval_step = state.step - state.step % config.eval_every;
-            let mut policy = agent.policy();
-            let results = crate::agent::run_episodes(
-                eval_env,
-                policy.as_mut(),
-                config.eval_episodes,
-                1_000_000 + state.step,
-            )?;
-            let (mean, std) = mean_std(&results.returns);
-            state.last_eval = Some(mean);
-            if let Some(log) = log.as_mut() {
-                let success_rate = results.success_rate;
-                log.eval(&EvalRecord { step: state.step, mean_return: mean, std_return: std, success_rate })?;
-            }
-            if config.stop_return.is_some_and(|t| mean >= t) {
-                stopped = true;
-                state.stopped = true;
-            }
-        }
-
-        if terminated || truncated {
-            state.episodes += 1;
-            if let Some(log) = log.as_mut() {
-                log.episode(&EpisodeRecord {
-                    step: state.step,
-                    episode: state.episodes,
-                    episode_return,
-                    length: episode_len,
-                    terminated,
-                })?;
-            }
-            let flow = progress(&Progress {
-                step: state.step,
-                total_steps: config.total_steps,
-                episodes: state.episodes,
-                last_return: episode_return,
-                last_eval: state.last_eval,
-                q_overestimate: state.q_overestimate,
-            });
-            if flow.is_break() {
-                // Interrupted: the final checkpoint below is taken at this episode boundary,
-                // so `resume` continues exactly where this run would have gone on.
-                interrupted = true;
-                break;
-            }
-            episode_return = 0.0;
-            episode_len = 0;
-            // Checkpoint at the boundary, before the next reset draws from the generator.
-            if let Some(dir) = run {
-                if config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every {
-                    log.as_mut().map(|l| l.flush()).transpose()?;
-                    checkpoint::save(&dir.checkpoint(), agent, replay, state)?;
-                    since_checkpoint = 0;
-                }
-            }
-            let (o, _) = env.reset(Some(state.rng.random()), &ResetOptions::default())?;
-            for (d, s) in obs.iter_mut().zip(o) {
-                *d = *s as f32;
-            }
-            agent.on_episode_start();
-        }
-    }
-    if !pending.is_empty() {
-        close_window(&pending, agent, reward_bound, state, log.as_mut())?;
-    }
-    if let Some(log) = log.as_mut() {
-        log.flush()?;
-    }
-    if let Some(dir) = run {
-        // The final checkpoint is what `eval` and `simulate --policy DIR` load, and what
-        // `--resume` continues from (with more steps, or after an interruption).
-        checkpoint::save(&dir.checkpoint(), agent, replay, state)?;
-    }
-    Ok(TrainSummary {
-        steps: state.step,
-        episodes: state.episodes,
-        last_eval: state.last_eval,
-        stopped_early: stopped,
-        interrupted,
-        seconds: started.elapsed().as_secs_f64(),
-        q_overestimate: state.q_overestimate,
-    })
-}
-
-/// Logs the mean of a window of updates and, until a warning has been raised, checks each
-/// critic's mean Q against the agent's bound for the env's reward bound.
-fn close_window(
-    window: &[UpdateRecord],
-    agent: &dyn Agent,
-    reward_bound: Option<f64>,
-    state: &mut LoopState,
-    log: Option<&mut MetricsLog>,
-) -> Result<(), TrainError> {
-    let row = UpdateRecord::mean(window);
-    let mut log = log;
-    if let Some(log) = log.as_deref_mut() {
-        log.update(&row)?;
-    }
-    if state.q_overestimate.is_some() {
-        return Ok(());
-    }
-    let Some(bound) = reward_bound.and_then(|r| agent.q_bound(r)) else {
-        return Ok(());
-    };
-    let over = [(1, Some(row.mean_q)), (2, row.mean_q2)]
-        .into_iter()
-        .find_map(|(critic, q)| q.filter(|&q| q > bound).map(|q| (critic, q)));
-    if let Some((critic, mean_q)) = over {
-        let warning = QOverestimate { step: row.step, updates: row.updates, critic, mean_q, bound };
-        state.q_overestimate = Some(warning);
-        if let Some(log) = log {
-            log.q_overestimate(&warning)?;
-        }
-    }
-    Ok(())
 }
 
 /// Creates a run directory (it must not exist yet, or be empty), so no earlier run is lost.

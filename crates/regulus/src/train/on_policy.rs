@@ -1,5 +1,6 @@
-//! The on-policy training loop (PPO, Schulman et al. 2017, Algorithm 1) on a [`VecEnv`],
-//! with evaluation, metrics and checkpoints, in the manner of the off-policy [`train`](super::train):
+//! The training loop for on-policy agents ([`OnPolicyAgent`]: PPO, Schulman et al. 2017,
+//! Algorithm 1) on a [`VecEnv`], SB3's `OnPolicyAlgorithm`, with the evaluation, metrics and
+//! checkpoints of the off-policy loop ([`super::off_policy`]):
 //!
 //! 1. **rollout**: run the current policy for `n_steps` steps in each of the `n_envs` copies;
 //!    the env receives the clipped, scaled action, the buffer keeps the unclipped one. When a
@@ -7,7 +8,8 @@
 //!    to that step's reward (SB3's bootstrap), so the time limit does not read as a terminal
 //!    state; the vector env has already reset that copy (same-step autoreset);
 //! 2. **advantages**: GAE(γ, λ) with `V(o_T)` of the observations after the last step;
-//! 3. **update**: [`Ppo::update`] — K epochs of minibatch steps on the clipped objective;
+//! 3. **update**: [`OnPolicyAgent::train_on_rollout`] (PPO: K epochs of minibatch steps on
+//!    the clipped objective);
 //! 4. **evaluate** every `eval_every` env steps (at the first rollout boundary after each
 //!    multiple), `eval_episodes` deterministic episodes on a separate env, and stop when
 //!    their mean return reaches `stop_return`;
@@ -17,7 +19,7 @@
 //! Of [`LoopConfig`] this loop reads `total_steps`, `eval_every`, `eval_episodes`,
 //! `stop_return` and `checkpoint_every`; one `updates.csv` row is written per rollout (the
 //! means over its minibatch steps; `updates` counts gradient steps). The rollout settings
-//! (`n_envs`, `n_steps`, …) are the agent's [`crate::agent::ppo::PpoConfig`]. Env steps are
+//! (`n_envs`, `n_steps`, γ, λ) are the agent's ([`OnPolicyAgent::rollout_spec`]). Env steps are
 //! counted over all copies (as SB3's `num_timesteps`), so a run ends at the first rollout
 //! boundary at or after `total_steps`.
 //!
@@ -33,61 +35,90 @@
 //! where it stopped (its resume starts new episodes there). Likewise the final checkpoint:
 //! continuing a finished run with more steps restarts the episodes at that point.
 
-use super::metrics::{EpisodeRecord, EvalRecord, MetricsLog, UpdateRecord};
-use super::{checkpoint, mean_std, LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary};
-use crate::agent::ppo::Ppo;
-use crate::agent::UpdateStats;
+use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
+use super::shared::{self, Evaluations};
+use super::{LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary};
+use crate::agent::{OnPolicyAgent, RolloutSpec};
 use crate::env::{Action, Env, Space, VecEnv};
-use crate::replay::UniformReplay;
 use rand::Rng;
 use std::ops::ControlFlow;
-use std::path::Path;
 
-/// Saves a PPO checkpoint in the format of [`checkpoint::save`] (header with the loop
-/// state, the agent; its replay section holds an empty one-slot buffer), so that
-/// [`checkpoint::load`] with `with_replay = false` reads it back like any other agent's.
-pub fn save_checkpoint(path: &Path, agent: &Ppo, state: &LoopState) -> Result<(), TrainError> {
-    let empty = UniformReplay::new(1, agent.obs_dim(), agent.act_dim())
-        .map_err(|e| TrainError::Config(e.to_string()))?;
-    checkpoint::save(path, agent, &empty, state)
-}
-
-/// Loads a PPO checkpoint written by [`save_checkpoint`] (or by [`train_ppo`]) into `agent`,
-/// built with the run's config, and returns the loop state to continue from.
-pub fn load_checkpoint(path: &Path, agent: &mut Ppo) -> Result<LoopState, TrainError> {
-    Ok(checkpoint::load(path, agent, false)?.state)
-}
-
-/// Re-types an emptied vector of actions so that its allocation is reused for actions that
-/// borrow another buffer (in-place `collect` of a vector of the same layout).
-fn recycle<'b>(mut v: Vec<Action<'_>>) -> Vec<Action<'b>> {
-    v.clear();
-    v.into_iter().map(|_| unreachable!("the vector is empty")).collect()
-}
-
-/// Runs (or continues, from `state`) PPO on the copies of `envs`; see the module docs.
+/// Runs (or continues, from `state`) the on-policy loop on the copies of `envs`; see the
+/// module docs.
 ///
-/// `envs` must have `agent.config().n_envs` copies with the observation width and action
+/// `envs` must have the agent's `n_envs` copies with the observation width and action
 /// dimension the agent was built for. Writes `episodes.csv`, `updates.csv`,
 /// `evaluations.csv` and `checkpoint.bin` into `run` when given.
 #[allow(clippy::too_many_arguments)]
-pub fn train_ppo(
+pub fn train(
     config: &LoopConfig,
     envs: &mut VecEnv,
     eval_env: &mut dyn Env,
-    agent: &mut Ppo,
+    agent: &mut dyn OnPolicyAgent,
     state: &mut LoopState,
     run: Option<&RunDir>,
     progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
-    let cfg = agent.config().clone();
-    let (n, t_steps) = (cfg.n_envs, cfg.n_steps);
-    let (od, ad) = (agent.obs_dim(), agent.act_dim());
+    let spec = agent.rollout_spec();
+    check_shapes(envs, agent, &spec)?;
+    let mut log = shared::open_log(run, state)?;
+    let mut collector = Collector::new(&spec, agent.obs_dim(), agent.act_dim());
+    collector.restart(envs, agent, state)?;
+    let mut since_checkpoint = 0u64;
+    let mut has_checkpoint = run.is_some_and(|d| d.checkpoint().exists());
+    let mut evaluations = Evaluations::new(config, state);
+    let mut interrupted = false;
+    agent.rollout_mut().clear();
+    while state.step < config.total_steps && !state.stopped {
+        // 1. Run π_θold for T steps in each of the N copies.
+        let before = state.step;
+        collector.collect(envs, agent, state, log.as_mut())?;
+        since_checkpoint += state.step - before;
+        // 2. Advantage estimates Â_1 … Â_T, bootstrapped with V(o_T).
+        collector.compute_advantages(agent);
+        // 3. Optimize the surrogate for K epochs; θ_old ← θ.
+        let update = agent.train_on_rollout();
+        state.updates += update.gradient_steps;
+        let record =
+            UpdateRecord { step: state.step, updates: state.updates, ..UpdateRecord::from(update.stats) };
+        log.as_mut().map(|l| l.update(&record)).transpose()?;
+        // 4. Evaluate.
+        evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
+        if progress(&shared::progress(config, state, collector.last_return)).is_break() {
+            interrupted = true;
+            break;
+        }
+        // 5. Periodic checkpoint, and new episodes from the loop's generator (not at the
+        //    end of the run: the final checkpoint below covers it).
+        let ending = state.step >= config.total_steps || state.stopped;
+        if config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every && !ending {
+            if let Some(dir) = run {
+                shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
+                has_checkpoint = true;
+            }
+            since_checkpoint = 0;
+            collector.restart(envs, agent, state)?;
+        }
+    }
+    if let Some(dir) = run {
+        // On an interruption the last checkpoint stays (resume redoes the steps since it,
+        // bit-exactly); otherwise this is what `eval` loads and `--resume` continues from.
+        if interrupted && has_checkpoint {
+            log.as_mut().map(|l| l.flush()).transpose()?;
+        } else {
+            shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
+        }
+    }
+    Ok(shared::summary(state, interrupted, started))
+}
+
+fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) -> Result<(), TrainError> {
+    let (n, od, ad) = (spec.n_envs, agent.obs_dim(), agent.act_dim());
     if envs.num_envs() != n {
         return Err(TrainError::Config(format!(
-            "the vector env has {} copies but ppo.n_envs = {n}",
+            "the vector env has {} copies but the agent collects from n_envs = {n}",
             envs.num_envs()
         )));
     }
@@ -95,196 +126,167 @@ pub fn train_ppo(
         Space::Box { low, .. } if low.len() == ad => {}
         other => {
             return Err(TrainError::Config(format!(
-                "PPO was built for a {ad}-dimensional action box, the env has {}",
+                "{} was built for a {ad}-dimensional action box, the env has {}",
+                agent.name(),
                 other.describe()
             )))
         }
     }
     if envs.observation_space().dim() != od {
         return Err(TrainError::Config(format!(
-            "PPO was built for {od} observation values, the env gives {}",
+            "{} was built for {od} observation values, the env gives {}",
+            agent.name(),
             envs.observation_space().dim()
         )));
     }
-    let mut log = match run {
-        Some(dir) => Some(MetricsLog::open(&dir.path, state.step)?),
-        None => None,
-    };
-    let gamma = cfg.gamma as f32;
+    Ok(())
+}
 
-    // Buffers of the rollout, allocated once.
-    let mut raw_obs = vec![0.0f64; n * od];
-    let mut obs = vec![0.0f32; n * od];
-    let mut next_obs = vec![0.0f32; n * od];
-    let mut actions = vec![0.0f32; n * ad];
-    let mut env_actions = vec![0.0f64; n * ad];
-    let mut log_probs = vec![0.0f32; n];
-    let mut values = vec![0.0f32; n];
-    let mut last_values = vec![0.0f32; n];
-    let mut rewards = vec![0.0f32; n];
-    let mut raw_rewards = vec![0.0f64; n];
-    let (mut terminated, mut truncated, mut dones) = (vec![false; n], vec![false; n], vec![false; n]);
-    let mut final_obs = vec![0.0f32; od];
-    let mut final_value = [0.0f32; 1];
-    let mut episode_returns = vec![0.0f64; n];
-    let mut episode_lens = vec![0u64; n];
-    let mut spare_actions: Vec<Action<'static>> = Vec::with_capacity(n);
+/// The buffers of one rollout, allocated once, and the episodes in progress in each copy.
+struct Collector {
+    n: usize,
+    n_steps: usize,
+    ad: usize,
+    gamma: f32,
+    gae_lambda: f32,
+    raw_obs: Vec<f64>,
+    obs: Vec<f32>,
+    next_obs: Vec<f32>,
+    actions: Vec<f32>,
+    env_actions: Vec<f64>,
+    log_probs: Vec<f32>,
+    values: Vec<f32>,
+    last_values: Vec<f32>,
+    rewards: Vec<f32>,
+    raw_rewards: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    dones: Vec<bool>,
+    final_obs: Vec<f32>,
+    episode_returns: Vec<f64>,
+    episode_lens: Vec<u64>,
+    spare_actions: Vec<Action<'static>>,
+    /// Return of the last episode that ended (NaN before the first).
+    last_return: f64,
+}
 
-    // Every episode the loop starts is seeded from its generator.
-    let restart = |envs: &mut VecEnv,
-                   agent: &mut Ppo,
-                   state: &mut LoopState,
-                   raw_obs: &mut [f64],
-                   obs: &mut [f32]|
-     -> Result<(), TrainError> {
-        raw_obs.copy_from_slice(envs.reset(Some(state.rng.random()))?);
-        agent.prepare_observations(raw_obs, obs, true);
+impl Collector {
+    fn new(spec: &RolloutSpec, od: usize, ad: usize) -> Self {
+        let n = spec.n_envs;
+        Self {
+            n,
+            n_steps: spec.n_steps,
+            ad,
+            gamma: spec.gamma as f32,
+            gae_lambda: spec.gae_lambda as f32,
+            raw_obs: vec![0.0; n * od],
+            obs: vec![0.0; n * od],
+            next_obs: vec![0.0; n * od],
+            actions: vec![0.0; n * ad],
+            env_actions: vec![0.0; n * ad],
+            log_probs: vec![0.0; n],
+            values: vec![0.0; n],
+            last_values: vec![0.0; n],
+            rewards: vec![0.0; n],
+            raw_rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            dones: vec![false; n],
+            final_obs: vec![0.0; od],
+            episode_returns: vec![0.0; n],
+            episode_lens: vec![0; n],
+            spare_actions: Vec::with_capacity(n),
+            last_return: f64::NAN,
+        }
+    }
+
+    /// Starts a new episode in every copy, seeded from the loop's generator.
+    fn restart(
+        &mut self,
+        envs: &mut VecEnv,
+        agent: &mut dyn OnPolicyAgent,
+        state: &mut LoopState,
+    ) -> Result<(), TrainError> {
+        self.raw_obs.copy_from_slice(envs.reset(Some(state.rng.random()))?);
+        agent.prepare_observations(&self.raw_obs, &mut self.obs, true);
+        self.episode_returns.fill(0.0);
+        self.episode_lens.fill(0);
         Ok(())
-    };
-    restart(envs, agent, state, &mut raw_obs, &mut obs)?;
+    }
 
-    let mut since_checkpoint = 0u64;
-    let mut has_checkpoint = run.is_some_and(|d| d.checkpoint().exists());
-    let mut last_eval_step = state.step - state.step % config.eval_every.max(1);
-    let mut last_return = f64::NAN;
-    let mut stopped = state.stopped;
-    let mut interrupted = false;
-    agent.rollout_mut().clear();
-    while state.step < config.total_steps && !stopped {
-        // 1. Run π_θold for T steps in each of the N copies.
-        for _ in 0..t_steps {
-            agent.act(&obs, &mut actions, &mut log_probs, &mut values);
-            agent.to_env_actions(&actions, &mut env_actions);
-            let mut refs = recycle(std::mem::take(&mut spare_actions));
-            refs.extend(env_actions.chunks_exact(ad).map(Action::Continuous));
+    /// Steps every copy `n_steps` times with the agent's policy into its rollout buffer,
+    /// logging the episodes that end.
+    fn collect(
+        &mut self,
+        envs: &mut VecEnv,
+        agent: &mut dyn OnPolicyAgent,
+        state: &mut LoopState,
+        mut log: Option<&mut MetricsLog>,
+    ) -> Result<(), TrainError> {
+        let (n, ad) = (self.n, self.ad);
+        for _ in 0..self.n_steps {
+            agent.act(&self.obs, &mut self.actions, &mut self.log_probs, &mut self.values);
+            agent.to_env_actions(&self.actions, &mut self.env_actions);
+            let mut refs = recycle(std::mem::take(&mut self.spare_actions));
+            refs.extend(self.env_actions.chunks_exact(ad).map(Action::Continuous));
             let step = envs.step(&refs)?;
-            raw_obs.copy_from_slice(step.observations);
-            raw_rewards.copy_from_slice(step.rewards);
-            terminated.copy_from_slice(step.terminated);
-            truncated.copy_from_slice(step.truncated);
-            spare_actions = recycle(refs);
+            self.raw_obs.copy_from_slice(step.observations);
+            self.raw_rewards.copy_from_slice(step.rewards);
+            self.terminated.copy_from_slice(step.terminated);
+            self.truncated.copy_from_slice(step.truncated);
+            self.spare_actions = recycle(refs);
             // The observation statistics see the new observations before anything is
             // normalized with them (SB3's VecNormalize).
-            agent.prepare_observations(&raw_obs, &mut next_obs, true);
+            agent.prepare_observations(&self.raw_obs, &mut self.next_obs, true);
             for i in 0..n {
-                dones[i] = terminated[i] || truncated[i];
-                rewards[i] = raw_rewards[i] as f32;
-                if truncated[i] && !terminated[i] {
+                self.dones[i] = self.terminated[i] || self.truncated[i];
+                self.rewards[i] = self.raw_rewards[i] as f32;
+                if self.truncated[i] && !self.terminated[i] {
                     // Bootstrap through the time limit: r ← r + γ V(final observation).
                     let fin = envs.final_observation(i).expect("a truncated copy has a final observation");
-                    agent.prepare_observations(fin, &mut final_obs, false);
-                    agent.predict_values(&final_obs, &mut final_value);
-                    rewards[i] += gamma * final_value[0];
+                    let mut final_value = [0.0f32; 1];
+                    agent.prepare_observations(fin, &mut self.final_obs, false);
+                    agent.predict_values(&self.final_obs, &mut final_value);
+                    self.rewards[i] += self.gamma * final_value[0];
                 }
             }
-            agent.rollout_mut().push(&obs, &actions, &log_probs, &values, &rewards, &dones);
-            std::mem::swap(&mut obs, &mut next_obs);
+            let rollout = agent.rollout_mut();
+            rollout.push(&self.obs, &self.actions, &self.log_probs, &self.values, &self.rewards, &self.dones);
+            std::mem::swap(&mut self.obs, &mut self.next_obs);
             state.step += n as u64;
-            since_checkpoint += n as u64;
             for i in 0..n {
-                episode_returns[i] += raw_rewards[i];
-                episode_lens[i] += 1;
-                if dones[i] {
+                self.episode_returns[i] += self.raw_rewards[i];
+                self.episode_lens[i] += 1;
+                if self.dones[i] {
                     state.episodes += 1;
-                    last_return = episode_returns[i];
-                    if let Some(log) = log.as_mut() {
-                        log.episode(&EpisodeRecord {
-                            // The step count at the end of this vector step.
-                            step: state.step,
-                            episode: state.episodes,
-                            episode_return: episode_returns[i],
-                            length: episode_lens[i],
-                            terminated: terminated[i],
-                        })?;
-                    }
-                    episode_returns[i] = 0.0;
-                    episode_lens[i] = 0;
+                    self.last_return = self.episode_returns[i];
+                    let record = EpisodeRecord {
+                        // The step count at the end of this vector step.
+                        step: state.step,
+                        episode: state.episodes,
+                        episode_return: self.episode_returns[i],
+                        length: self.episode_lens[i],
+                        terminated: self.terminated[i],
+                    };
+                    log.as_deref_mut().map(|l| l.episode(&record)).transpose()?;
+                    self.episode_returns[i] = 0.0;
+                    self.episode_lens[i] = 0;
                 }
             }
         }
-
-        // 2. Advantage estimates Â_1 … Â_T, bootstrapped with V(o_T).
-        agent.predict_values(&obs, &mut last_values);
-        agent.rollout_mut().compute_returns_and_advantages(&last_values, gamma, cfg.gae_lambda as f32);
-
-        // 3. Optimize the surrogate for K epochs; θ_old ← θ.
-        let stats = agent.update();
-        state.updates += stats.gradient_steps;
-        if let Some(log) = log.as_mut() {
-            log.update(&UpdateRecord {
-                step: state.step,
-                updates: state.updates,
-                ..UpdateRecord::from(UpdateStats::from(stats))
-            })?;
-        }
-
-        // 4. Evaluate.
-        if config.eval_every > 0 && state.step >= last_eval_step + config.eval_every {
-            last_eval_step = state.step - state.step % config.eval_every;
-            let mut policy = agent.snapshot();
-            let results = crate::agent::run_episodes(
-                eval_env,
-                &mut policy,
-                config.eval_episodes,
-                1_000_000 + state.step,
-            )?;
-            let (mean, std) = mean_std(&results.returns);
-            state.last_eval = Some(mean);
-            if let Some(log) = log.as_mut() {
-                let success_rate = results.success_rate;
-                log.eval(&EvalRecord { step: state.step, mean_return: mean, std_return: std, success_rate })?;
-            }
-            if config.stop_return.is_some_and(|t| mean >= t) {
-                stopped = true;
-                state.stopped = true;
-            }
-        }
-
-        let flow = progress(&Progress {
-            step: state.step,
-            total_steps: config.total_steps,
-            episodes: state.episodes,
-            last_return,
-            last_eval: state.last_eval,
-            q_overestimate: state.q_overestimate,
-        });
-        if flow.is_break() {
-            interrupted = true;
-            break;
-        }
-
-        // 5. Periodic checkpoint, and new episodes from the loop's generator (not at the
-        //    end of the run: the final checkpoint below covers it).
-        let ending = state.step >= config.total_steps || stopped;
-        if config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every && !ending {
-            if let Some(dir) = run {
-                log.as_mut().map(|l| l.flush()).transpose()?;
-                save_checkpoint(&dir.checkpoint(), agent, state)?;
-                has_checkpoint = true;
-            }
-            since_checkpoint = 0;
-            restart(envs, agent, state, &mut raw_obs, &mut obs)?;
-            episode_returns.fill(0.0);
-            episode_lens.fill(0);
-        }
+        Ok(())
     }
-    if let Some(log) = log.as_mut() {
-        log.flush()?;
+
+    /// GAE over the full rollout, bootstrapped with V of the observations after its last step.
+    fn compute_advantages(&mut self, agent: &mut dyn OnPolicyAgent) {
+        agent.predict_values(&self.obs, &mut self.last_values);
+        agent.rollout_mut().compute_returns_and_advantages(&self.last_values, self.gamma, self.gae_lambda);
     }
-    if let Some(dir) = run {
-        // On an interruption the last checkpoint stays (resume redoes the steps since it,
-        // bit-exactly); otherwise this is what `eval` loads and `--resume` continues from.
-        if !(interrupted && has_checkpoint) {
-            save_checkpoint(&dir.checkpoint(), agent, state)?;
-        }
-    }
-    Ok(TrainSummary {
-        steps: state.step,
-        episodes: state.episodes,
-        last_eval: state.last_eval,
-        stopped_early: stopped,
-        interrupted,
-        seconds: started.elapsed().as_secs_f64(),
-        q_overestimate: state.q_overestimate,
-    })
+}
+
+/// Re-types an emptied vector of actions so that its allocation is reused for actions that
+/// borrow another buffer (in-place `collect` of a vector of the same layout).
+fn recycle<'b>(mut v: Vec<Action<'_>>) -> Vec<Action<'b>> {
+    v.clear();
+    v.into_iter().map(|_| unreachable!("the vector is empty")).collect()
 }

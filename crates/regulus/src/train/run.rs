@@ -3,80 +3,250 @@
 //!
 //! A run directory holds `config.toml` (the full resolved config), `checkpoint.bin`, and the
 //! metric logs `episodes.csv`, `updates.csv`, `evaluations.csv` and `warnings.csv`.
+//!
+//! **Seeds.** A run's `seed` seeds the loop's generator (warm-up actions, episode resets,
+//! replay sampling); the agent's own generator (network initialization, exploration noise,
+//! minibatch order) is seeded with [`TrainConfig::agent_seed`]. Nothing else draws.
 
 use super::checkpoint;
 use super::{
-    create_run_dir, io_err, train, LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary,
+    create_run_dir, io_err, off_policy, on_policy, write_file, LoopConfig, LoopState, Progress, RunDir,
 };
+use super::{TrainError, TrainSummary};
 use crate::agent::ddpg::{Ddpg, DdpgConfig};
 use crate::agent::dqn::{Dqn, DqnConfig};
 use crate::agent::ppo::{Ppo, PpoConfig};
 use crate::agent::sac::{Sac, SacConfig};
 use crate::agent::td3::{Td3, Td3Config};
-use crate::agent::{Agent, Policy};
+use crate::agent::{Agent, OffPolicyAgent, OnPolicyAgent};
 use crate::env::wrappers::DiscretizeActions;
 use crate::env::VecEnv;
 use crate::env::{make_with_config, Env, Space};
+use crate::policy::Policy;
 use crate::replay::PrioritizedConfig;
-use crate::replay::{ReplayBuffer, ReplayConfig};
+use crate::replay::ReplayConfig;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
 use std::path::Path;
 
-/// Everything that defines a training run; a TOML preset in `configs/` maps onto it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TrainConfig {
-    /// Env id.
-    pub env: String,
-    /// Agent: `dqn`.
-    pub agent: String,
-    /// Seed of everything random in the run.
-    #[serde(default)]
-    pub seed: u64,
-    /// Number of evenly spaced actions per action coordinate when a discrete-action agent
-    /// trains on a continuous env (the thesis used 21 for the pendulum).
-    #[serde(default)]
-    pub discretize: Option<usize>,
-    /// Env overrides, as accepted by [`make_with_config`] (`dt`, `integrator`, `[plant]`,
-    /// `[task]`).
-    #[serde(default)]
-    pub env_config: Option<toml::Table>,
-    /// The loop's settings.
-    #[serde(default, rename = "loop")]
-    pub loop_config: LoopConfig,
-    /// The replay buffer.
-    #[serde(default)]
-    pub replay: ReplayConfig,
-    /// DQN hyperparameters (with `agent = "dqn"`).
-    #[serde(default)]
-    pub dqn: Option<DqnConfig>,
-    /// DDPG hyperparameters (with `agent = "ddpg"` or `"ddpg-per"`).
-    #[serde(default)]
-    pub ddpg: Option<DdpgConfig>,
-    /// TD3 hyperparameters (with `agent = "td3"`).
-    #[serde(default)]
-    pub td3: Option<Td3Config>,
-    /// SAC hyperparameters (with `agent = "sac"`).
-    #[serde(default)]
-    pub sac: Option<SacConfig>,
-    /// PPO hyperparameters (with `agent = "ppo"`; trained by the on-policy loop).
-    #[serde(default)]
-    pub ppo: Option<PpoConfig>,
+/// The agent a run trains, with its hyperparameters: in a TOML file, `agent = "NAME"` and
+/// the section `[NAME]` (`[ddpg]` for `ddpg-per`), which may be left out for the defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AgentConfig {
+    /// DQN and its variants (double, dueling, n-step), for discrete actions.
+    Dqn(DqnConfig),
+    /// DDPG.
+    Ddpg(DdpgConfig),
+    /// DDPG with prioritized replay (rank-based unless `[replay]` names another buffer).
+    DdpgPer(DdpgConfig),
+    /// TD3.
+    Td3(Td3Config),
+    /// SAC.
+    Sac(SacConfig),
+    /// PPO, trained by the on-policy loop.
+    Ppo(PpoConfig),
 }
 
 /// The agents `regulus train` knows. `ddpg-per` is DDPG with rank-based prioritized replay
 /// (survey §3.2) unless the config names another buffer.
 pub const AGENTS: [&str; 6] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo"];
 
+impl AgentConfig {
+    /// The agent `name` with its default hyperparameters.
+    pub fn defaults(name: &str) -> Result<Self, TrainError> {
+        Ok(match name {
+            "dqn" => Self::Dqn(DqnConfig::default()),
+            "ddpg" => Self::Ddpg(DdpgConfig::default()),
+            "ddpg-per" => Self::DdpgPer(DdpgConfig::default()),
+            "td3" => Self::Td3(Td3Config::default()),
+            "sac" => Self::Sac(SacConfig::default()),
+            "ppo" => Self::Ppo(PpoConfig::default()),
+            other => {
+                return Err(TrainError::Config(format!(
+                    "unknown agent `{other}`; known agents: {}",
+                    AGENTS.join(", ")
+                )))
+            }
+        })
+    }
+
+    /// The agent's name, as `agent = "…"` spells it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Dqn(_) => "dqn",
+            Self::Ddpg(_) => "ddpg",
+            Self::DdpgPer(_) => "ddpg-per",
+            Self::Td3(_) => "td3",
+            Self::Sac(_) => "sac",
+            Self::Ppo(_) => "ppo",
+        }
+    }
+
+    /// The name of the config's TOML section.
+    pub fn section(&self) -> &'static str {
+        match self {
+            Self::DdpgPer(_) => "ddpg",
+            other => other.name(),
+        }
+    }
+
+    /// Checks the hyperparameters.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        match self {
+            Self::Dqn(c) => c.validate(),
+            Self::Ddpg(c) | Self::DdpgPer(c) => c.validate(),
+            Self::Td3(c) => c.validate(),
+            Self::Sac(c) => c.validate(),
+            Self::Ppo(c) => c.validate(),
+        }
+        .map_err(TrainError::Config)
+    }
+
+    /// The discount γ of the agent's returns.
+    pub fn gamma(&self) -> f64 {
+        match self {
+            Self::Dqn(c) => c.gamma,
+            Self::Ddpg(c) | Self::DdpgPer(c) => c.gamma,
+            Self::Td3(c) => c.gamma,
+            Self::Sac(c) => c.gamma,
+            Self::Ppo(c) => c.gamma,
+        }
+    }
+
+    /// Whether the agent acts on a discrete action space.
+    pub fn is_discrete(&self) -> bool {
+        matches!(self, Self::Dqn(_))
+    }
+}
+
+/// Everything that defines a training run; a TOML preset in `configs/` maps onto it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "TrainConfigFile", into = "TrainConfigFile")]
+pub struct TrainConfig {
+    /// Env id.
+    pub env: String,
+    /// The agent and its hyperparameters.
+    pub agent: AgentConfig,
+    /// Seed of everything random in the run.
+    pub seed: u64,
+    /// Number of evenly spaced actions per action coordinate when a discrete-action agent
+    /// trains on a continuous env (the thesis used 21 for the pendulum).
+    pub discretize: Option<usize>,
+    /// Env overrides, as accepted by [`make_with_config`] (`dt`, `integrator`, `[plant]`,
+    /// `[task]`).
+    pub env_config: Option<toml::Table>,
+    /// The loop's settings.
+    pub loop_config: LoopConfig,
+    /// The replay buffer (off-policy agents).
+    pub replay: ReplayConfig,
+}
+
+/// The file layout of a [`TrainConfig`]: one optional section per agent, of which only the
+/// named agent's may be present.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrainConfigFile {
+    env: String,
+    agent: String,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    discretize: Option<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    env_config: Option<toml::Table>,
+    #[serde(default, rename = "loop")]
+    loop_config: LoopConfig,
+    #[serde(default)]
+    replay: ReplayConfig,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    dqn: Option<DqnConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    ddpg: Option<DdpgConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    td3: Option<Td3Config>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    sac: Option<SacConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    ppo: Option<PpoConfig>,
+}
+
+impl TryFrom<TrainConfigFile> for TrainConfig {
+    type Error = String;
+
+    fn try_from(f: TrainConfigFile) -> Result<Self, String> {
+        let agent = AgentConfig::defaults(&f.agent).map_err(|e| match e {
+            TrainError::Config(m) => m,
+            other => other.to_string(),
+        })?;
+        let sections = [
+            ("dqn", f.dqn.is_some()),
+            ("ddpg", f.ddpg.is_some()),
+            ("td3", f.td3.is_some()),
+            ("sac", f.sac.is_some()),
+            ("ppo", f.ppo.is_some()),
+        ];
+        let own = agent.section();
+        if let Some((other, _)) = sections.iter().find(|(name, set)| *set && *name != own) {
+            return Err(format!(
+                "the config has a [{other}] section but trains agent `{}`; rename the section to [{own}] or set agent = \"{other}\"",
+                f.agent
+            ));
+        }
+        let agent = match agent {
+            AgentConfig::Dqn(d) => AgentConfig::Dqn(f.dqn.unwrap_or(d)),
+            AgentConfig::Ddpg(d) => AgentConfig::Ddpg(f.ddpg.unwrap_or(d)),
+            AgentConfig::DdpgPer(d) => AgentConfig::DdpgPer(f.ddpg.unwrap_or(d)),
+            AgentConfig::Td3(d) => AgentConfig::Td3(f.td3.unwrap_or(d)),
+            AgentConfig::Sac(d) => AgentConfig::Sac(f.sac.unwrap_or(d)),
+            AgentConfig::Ppo(d) => AgentConfig::Ppo(f.ppo.unwrap_or(d)),
+        };
+        let mut replay = f.replay;
+        if matches!(agent, AgentConfig::DdpgPer(_)) && replay == ReplayConfig::Uniform {
+            replay = ReplayConfig::Rank(PrioritizedConfig::default());
+        }
+        Ok(TrainConfig {
+            env: f.env,
+            agent,
+            seed: f.seed,
+            discretize: f.discretize,
+            env_config: f.env_config,
+            loop_config: f.loop_config,
+            replay,
+        })
+    }
+}
+
+impl From<TrainConfig> for TrainConfigFile {
+    fn from(c: TrainConfig) -> Self {
+        let mut f = TrainConfigFile {
+            env: c.env,
+            agent: c.agent.name().to_string(),
+            seed: c.seed,
+            discretize: c.discretize,
+            env_config: c.env_config,
+            loop_config: c.loop_config,
+            replay: c.replay,
+            dqn: None,
+            ddpg: None,
+            td3: None,
+            sac: None,
+            ppo: None,
+        };
+        match c.agent {
+            AgentConfig::Dqn(d) => f.dqn = Some(d),
+            AgentConfig::Ddpg(d) | AgentConfig::DdpgPer(d) => f.ddpg = Some(d),
+            AgentConfig::Td3(d) => f.td3 = Some(d),
+            AgentConfig::Sac(d) => f.sac = Some(d),
+            AgentConfig::Ppo(d) => f.ppo = Some(d),
+        }
+        f
+    }
+}
+
 impl TrainConfig {
     /// Parses TOML text, naming the offending key on error.
     pub fn from_toml(text: &str) -> Result<Self, TrainError> {
-        let mut config: Self =
-            toml::from_str(text).map_err(|e| TrainError::Config(e.message().to_string()))?;
-        if config.agent == "ddpg-per" && config.replay == ReplayConfig::Uniform {
-            config.replay = ReplayConfig::Rank(PrioritizedConfig::default());
-        }
+        let config: Self = toml::from_str(text).map_err(|e| TrainError::Config(e.message().to_string()))?;
         config.validate()?;
         Ok(config)
     }
@@ -86,34 +256,16 @@ impl TrainConfig {
         toml::to_string(self).expect("a TrainConfig always serializes")
     }
 
-    /// Checks the agent name and the settings.
+    /// Checks the loop's and the agent's settings.
     pub fn validate(&self) -> Result<(), TrainError> {
-        if !AGENTS.contains(&self.agent.as_str()) {
-            return Err(TrainError::Config(format!(
-                "unknown agent `{}`; known agents: {}",
-                self.agent,
-                AGENTS.join(", ")
-            )));
-        }
         self.loop_config.validate()?;
-        if let Some(d) = &self.dqn {
-            d.validate().map_err(TrainError::Config)?;
-        }
-        let sections = [
-            ("dqn", self.dqn.is_some()),
-            ("ddpg", self.ddpg.is_some()),
-            ("td3", self.td3.is_some()),
-            ("sac", self.sac.is_some()),
-            ("ppo", self.ppo.is_some()),
-        ];
-        let own = if self.agent == "ddpg-per" { "ddpg" } else { self.agent.as_str() };
-        if let Some((other, _)) = sections.iter().find(|(name, set)| *set && *name != own) {
-            return Err(TrainError::Config(format!(
-                "the config has a [{other}] section but trains agent `{}`; rename the section to [{own}] or set agent = \"{other}\"",
-                self.agent
-            )));
-        }
-        Ok(())
+        self.agent.validate()
+    }
+
+    /// The seed of the agent's own generator, derived from the run's seed (the loop's
+    /// generator takes the seed itself).
+    pub fn agent_seed(&self) -> u64 {
+        self.seed ^ 0xA6E7
     }
 
     /// Builds the env the config trains on (with the action discretization if set).
@@ -124,8 +276,7 @@ impl TrainConfig {
             .map(|t| toml::to_string(t).expect("a table serializes"))
             .unwrap_or_default();
         let env = make_with_config(&self.env, &text)?;
-        let needs_discrete = self.agent == "dqn";
-        match (env.action_space(), needs_discrete) {
+        match (env.action_space(), self.agent.is_discrete()) {
             (Space::Box { .. }, true) => {
                 let k = self.discretize.ok_or_else(|| {
                     TrainError::Config(format!(
@@ -139,58 +290,60 @@ impl TrainConfig {
         }
     }
 
-    /// Builds a fresh agent for `env`.
-    pub fn make_agent(&self, env: &dyn Env) -> Result<Box<dyn Agent>, TrainError> {
+    /// Builds a fresh learner for `env`.
+    pub fn make_learner(&self, env: &dyn Env) -> Result<Learner, TrainError> {
         let obs_dim = env.observation_space().dim();
-        match self.agent.as_str() {
-            "dqn" => {
+        let (steps, seed) = (self.loop_config.total_steps, self.agent_seed());
+        let off = |a: Box<dyn OffPolicyAgent>| Ok(Learner::OffPolicy(a));
+        let name = self.agent.name();
+        match &self.agent {
+            AgentConfig::Dqn(cfg) => {
                 let Space::Discrete { n } = env.action_space() else {
                     return Err(TrainError::Config("DQN needs a discrete action space".into()));
                 };
-                let cfg = self.dqn.clone().unwrap_or_default();
-                let agent = Dqn::new(cfg, obs_dim, *n, self.loop_config.total_steps, self.seed ^ 0xA6E7)
-                    .map_err(TrainError::Config)?;
-                Ok(Box::new(agent))
+                off(Box::new(Dqn::new(cfg.clone(), obs_dim, *n, steps, seed).map_err(TrainError::Config)?))
             }
-            "ddpg" | "ddpg-per" | "td3" | "sac" => {
-                let (low, high) = continuous_bounds(env, &self.agent)?;
-                let (steps, seed) = (self.loop_config.total_steps, self.seed ^ 0xA6E7);
-                let agent: Box<dyn Agent> = match self.agent.as_str() {
-                    "td3" => Box::new(
-                        Td3::new(self.td3.clone().unwrap_or_default(), obs_dim, &low, &high, steps, seed)
-                            .map_err(TrainError::Config)?,
-                    ),
-                    "sac" => Box::new(
-                        Sac::new(self.sac.clone().unwrap_or_default(), obs_dim, &low, &high, steps, seed)
-                            .map_err(TrainError::Config)?,
-                    ),
-                    _ => Box::new(
-                        Ddpg::new(self.ddpg.clone().unwrap_or_default(), obs_dim, &low, &high, steps, seed)
-                            .map_err(TrainError::Config)?,
-                    ),
-                };
-                Ok(agent)
+            AgentConfig::Ddpg(cfg) | AgentConfig::DdpgPer(cfg) => {
+                let (low, high) = continuous_bounds(env, name)?;
+                off(Box::new(
+                    Ddpg::new(cfg.clone(), obs_dim, &low, &high, steps, seed).map_err(TrainError::Config)?,
+                ))
             }
-            "ppo" => Ok(Box::new(self.make_ppo(env)?)),
-            other => Err(TrainError::Config(format!("unknown agent `{other}`"))),
+            AgentConfig::Td3(cfg) => {
+                let (low, high) = continuous_bounds(env, name)?;
+                off(Box::new(
+                    Td3::new(cfg.clone(), obs_dim, &low, &high, steps, seed).map_err(TrainError::Config)?,
+                ))
+            }
+            AgentConfig::Sac(cfg) => {
+                let (low, high) = continuous_bounds(env, name)?;
+                off(Box::new(
+                    Sac::new(cfg.clone(), obs_dim, &low, &high, steps, seed).map_err(TrainError::Config)?,
+                ))
+            }
+            AgentConfig::Ppo(cfg) => {
+                let (low, high) = continuous_bounds(env, name)?;
+                let ppo = Ppo::new(cfg.clone(), obs_dim, &low, &high, seed).map_err(TrainError::Config)?;
+                Ok(Learner::OnPolicy(Box::new(ppo)))
+            }
         }
     }
 
-    fn make_ppo(&self, env: &dyn Env) -> Result<Ppo, TrainError> {
-        let (low, high) = continuous_bounds(env, "ppo")?;
-        Ppo::new(
-            self.ppo.clone().unwrap_or_default(),
-            env.observation_space().dim(),
-            &low,
-            &high,
-            self.seed ^ 0xA6E7,
-        )
-        .map_err(TrainError::Config)
+    /// Builds a fresh off-policy agent (an error for an on-policy one), for code that drives
+    /// [`off_policy::train`] itself.
+    pub fn make_off_policy_agent(&self, env: &dyn Env) -> Result<Box<dyn OffPolicyAgent>, TrainError> {
+        match self.make_learner(env)? {
+            Learner::OffPolicy(agent) => Ok(agent),
+            Learner::OnPolicy(_) => Err(TrainError::Config(format!(
+                "{} is on-policy: it trains with train::on_policy::train, not from a replay buffer",
+                self.agent.name()
+            ))),
+        }
     }
 
-    fn make_vec_env(&self) -> Result<VecEnv, TrainError> {
-        let n = self.ppo.clone().unwrap_or_default().n_envs;
-        let envs = (0..n).map(|_| self.make_env()).collect::<Result<Vec<_>, _>>()?;
+    /// The copies of the env an on-policy agent collects from.
+    fn make_vec_env(&self, n_envs: usize) -> Result<VecEnv, TrainError> {
+        let envs = (0..n_envs).map(|_| self.make_env()).collect::<Result<Vec<_>, _>>()?;
         Ok(VecEnv::new(envs)?)
     }
 }
@@ -205,47 +358,75 @@ fn continuous_bounds(env: &dyn Env, agent: &str) -> Result<(Vec<f64>, Vec<f64>),
     }
 }
 
-/// An agent with the loop it trains in: the off-policy loop, or PPO's on-policy one.
-enum Learner {
-    OffPolicy(Box<dyn Agent>),
-    OnPolicy(Box<Ppo>),
+/// A learner with the loop that trains it.
+pub enum Learner {
+    /// Trained by [`off_policy::train`] from a replay buffer.
+    OffPolicy(Box<dyn OffPolicyAgent>),
+    /// Trained by [`on_policy::train`] from its own rollouts.
+    OnPolicy(Box<dyn OnPolicyAgent>),
 }
 
 impl Learner {
-    fn new(config: &TrainConfig, env: &dyn Env) -> Result<Self, TrainError> {
-        Ok(if config.agent == "ppo" {
-            Learner::OnPolicy(Box::new(config.make_ppo(env)?))
-        } else {
-            Learner::OffPolicy(config.make_agent(env)?)
-        })
-    }
-
-    fn agent_mut(&mut self) -> &mut dyn Agent {
+    /// What both kinds share.
+    pub fn agent(&self) -> &dyn Agent {
         match self {
-            Learner::OffPolicy(a) => a.as_mut(),
-            Learner::OnPolicy(p) => p.as_mut(),
+            Learner::OffPolicy(a) => a.as_ref(),
+            Learner::OnPolicy(a) => a.as_ref(),
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// What both kinds share, writable.
+    pub fn agent_mut(&mut self) -> &mut dyn Agent {
+        match self {
+            Learner::OffPolicy(a) => a.as_mut(),
+            Learner::OnPolicy(a) => a.as_mut(),
+        }
+    }
+}
+
+/// A run ready to train: its config, learner, replay buffer (off-policy) and loop state.
+struct Run {
+    config: TrainConfig,
+    learner: Learner,
+    replay: Option<Box<dyn crate::replay::ReplayBuffer>>,
+    state: LoopState,
+    dir: RunDir,
+}
+
+impl Run {
     fn train(
-        &mut self,
-        config: &TrainConfig,
-        env: &mut dyn Env,
-        eval_env: &mut dyn Env,
-        replay: &mut dyn ReplayBuffer,
-        state: &mut LoopState,
-        run: &RunDir,
+        mut self,
         progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
     ) -> Result<TrainSummary, TrainError> {
-        match self {
-            Learner::OnPolicy(ppo) => {
-                let mut envs = config.make_vec_env()?;
-                let lc = &config.loop_config;
-                crate::train::on_policy::train_ppo(lc, &mut envs, eval_env, ppo, state, Some(run), progress)
-            }
+        let lc = &self.config.loop_config;
+        let mut eval_env = self.config.make_env()?;
+        let dir = Some(&self.dir);
+        match &mut self.learner {
             Learner::OffPolicy(agent) => {
-                train(&config.loop_config, env, eval_env, agent.as_mut(), replay, state, Some(run), progress)
+                let mut env = self.config.make_env()?;
+                let replay = self.replay.as_mut().expect("an off-policy run has a replay buffer").as_mut();
+                off_policy::train(
+                    lc,
+                    env.as_mut(),
+                    eval_env.as_mut(),
+                    agent.as_mut(),
+                    replay,
+                    &mut self.state,
+                    dir,
+                    progress,
+                )
+            }
+            Learner::OnPolicy(agent) => {
+                let mut envs = self.config.make_vec_env(agent.rollout_spec().n_envs)?;
+                on_policy::train(
+                    lc,
+                    &mut envs,
+                    eval_env.as_mut(),
+                    agent.as_mut(),
+                    &mut self.state,
+                    dir,
+                    progress,
+                )
             }
         }
     }
@@ -258,20 +439,25 @@ pub fn start(
     progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
-    let mut env = config.make_env()?;
-    let mut eval_env = config.make_env()?;
-    let mut learner = Learner::new(config, env.as_ref())?;
-    let act_dim = env.action_space().dim();
-    // PPO keeps no replay buffer; a one-slot one stands in so both loops share a signature.
-    let capacity = if config.agent == "ppo" { 1 } else { config.loop_config.buffer_size };
-    let mut replay = config
-        .replay
-        .build(capacity, env.observation_space().dim(), act_dim)
-        .map_err(|e| TrainError::Config(e.to_string()))?;
+    let env = config.make_env()?;
+    let learner = config.make_learner(env.as_ref())?;
+    let replay = match &learner {
+        Learner::OffPolicy(_) => Some(
+            config
+                .replay
+                .build(
+                    config.loop_config.buffer_size,
+                    env.observation_space().dim(),
+                    env.action_space().dim(),
+                )
+                .map_err(|e| TrainError::Config(e.to_string()))?,
+        ),
+        Learner::OnPolicy(_) => None,
+    };
     let dir = create_run_dir(out)?;
-    checkpoint::write_atomic(&dir.config(), config.to_toml().as_bytes())?;
-    let mut state = LoopState::new(config.seed);
-    learner.train(config, env.as_mut(), eval_env.as_mut(), replay.as_mut(), &mut state, &dir, progress)
+    write_file(&dir.config(), config.to_toml().as_bytes())?;
+    let state = LoopState::new(config.seed);
+    Run { config: config.clone(), learner, replay, state, dir }.train(progress)
 }
 
 /// Reads the resolved config of a run directory.
@@ -296,18 +482,17 @@ pub fn resume(
     if let Some(steps) = total_steps {
         config.loop_config.total_steps = steps;
     }
-    let mut env = config.make_env()?;
-    let mut eval_env = config.make_env()?;
-    let mut learner = Learner::new(&config, env.as_ref())?;
-    let run = RunDir { path: dir.to_path_buf() };
-    let restored = checkpoint::load(&run.checkpoint(), learner.agent_mut(), true)?;
+    let env = config.make_env()?;
+    let mut learner = config.make_learner(env.as_ref())?;
+    let dir = RunDir { path: dir.to_path_buf() };
+    let off_policy = matches!(learner, Learner::OffPolicy(_));
+    let restored = checkpoint::load(&dir.checkpoint(), learner.agent_mut(), off_policy)?;
     let mut state = restored.state;
-    let mut replay = restored.replay.expect("asked for the replay buffer");
     if total_steps.is_some() {
         state.stopped = false;
-        checkpoint::write_atomic(&run.config(), config.to_toml().as_bytes())?;
+        write_file(&dir.config(), config.to_toml().as_bytes())?;
     }
-    learner.train(&config, env.as_mut(), eval_env.as_mut(), replay.as_mut(), &mut state, &run, progress)
+    Run { config, learner, replay: restored.replay, state, dir }.train(progress)
 }
 
 /// A trained run loaded back: its deterministic policy, an env like the one it trained on,
@@ -325,7 +510,7 @@ pub struct TrainedRun {
 pub fn load_policy(dir: &Path) -> Result<TrainedRun, TrainError> {
     let config = read_config(dir)?;
     let env = config.make_env()?;
-    let mut agent = config.make_agent(env.as_ref())?;
-    checkpoint::load(&dir.join("checkpoint.bin"), agent.as_mut(), false)?;
-    Ok(TrainedRun { policy: agent.policy(), env, config })
+    let mut learner = config.make_learner(env.as_ref())?;
+    checkpoint::load(&dir.join("checkpoint.bin"), learner.agent_mut(), false)?;
+    Ok(TrainedRun { policy: learner.agent().policy(), env, config })
 }

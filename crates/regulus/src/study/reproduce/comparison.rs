@@ -55,7 +55,7 @@ pub fn run(runs: &Path, budget: &Budget, seeds: &[u64]) -> Result<Vec<SeedRuns>,
                     success_curves.push(logs::evaluation_success(&dir)?);
                     let mut t = load_policy(&dir)?;
                     // Seeds apart from the training and evaluation resets: fresh start/goal pairs.
-                    let results = crate::agent::run_episodes(
+                    let results = crate::policy::run_episodes(
                         t.env.as_mut(),
                         t.policy.as_mut(),
                         budget.success_episodes,

@@ -68,7 +68,7 @@ fn measure(config: &TrainConfig, scratch: &Path) -> Result<Pace, StudyError> {
     };
     let mut trained = run::load_policy(scratch)?;
     let t = Instant::now();
-    let r = crate::agent::run_episodes(trained.env.as_mut(), trained.policy.as_mut(), 1, 0)?;
+    let r = crate::policy::run_episodes(trained.env.as_mut(), trained.policy.as_mut(), 1, 0)?;
     let steps: usize = r.lengths.iter().sum();
     let eval_steps_per_s = steps.max(1) as f64 / t.elapsed().as_secs_f64().max(1e-9);
     let _ = std::fs::remove_dir_all(scratch);

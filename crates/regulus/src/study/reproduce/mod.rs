@@ -30,7 +30,7 @@ pub mod swingup;
 
 use super::figure::Figure;
 use super::StudyError;
-use crate::train::checkpoint::write_atomic;
+use crate::train::write_file;
 use finding::Finding;
 use plan::{Budget, PresetLoop, Study};
 use results::Results;
@@ -214,13 +214,13 @@ pub fn reproduce(
     std::fs::create_dir_all(&data)
         .map_err(|e| StudyError::Io { context: format!("creating {}", data.display()), source: e })?;
     for (name, text) in results.tables() {
-        write_atomic(&data.join(name), text.as_bytes())?;
+        write_file(&data.join(name), text.as_bytes())?;
     }
     let findings = results.findings();
     let summary = results.summary(&findings);
-    write_atomic(&out.join("REPORT.md"), report::markdown(&results, &findings).as_bytes())?;
+    write_file(&out.join("REPORT.md"), report::markdown(&results, &findings).as_bytes())?;
     let json = serde_json::to_string_pretty(&summary).expect("the summary serializes");
-    write_atomic(&out.join("summary.json"), json.as_bytes())?;
+    write_file(&out.join("summary.json"), json.as_bytes())?;
     let manifest = Manifest {
         scale: options.budget.name.clone(),
         first_seed: options.first_seed,
@@ -228,7 +228,7 @@ pub fn reproduce(
         studies: studies.iter().map(|s| s.name().to_string()).collect(),
     };
     let json = serde_json::to_string_pretty(&manifest).expect("the manifest serializes");
-    write_atomic(&out.join(MANIFEST), json.as_bytes())?;
+    write_file(&out.join(MANIFEST), json.as_bytes())?;
     Ok(Reproduction { figures: results.figures(), findings, summary, studies })
 }
 

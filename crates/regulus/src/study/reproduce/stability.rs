@@ -63,16 +63,6 @@ impl QTraces {
     }
 }
 
-fn gamma_of(config: &crate::train::run::TrainConfig, agent: &str) -> Option<f64> {
-    match agent {
-        "dqn" => config.dqn.as_ref().map(|c| c.gamma),
-        "ddpg" | "ddpg-per" => config.ddpg.as_ref().map(|c| c.gamma),
-        "td3" => config.td3.as_ref().map(|c| c.gamma),
-        "sac" => config.sac.as_ref().map(|c| c.gamma),
-        _ => None,
-    }
-}
-
 /// Reads the traces of every run of the study.
 pub fn run(runs: &Path, seeds: &[u64]) -> Result<Vec<QTraces>, StudyError> {
     STABILITY_RUNS
@@ -80,8 +70,8 @@ pub fn run(runs: &Path, seeds: &[u64]) -> Result<Vec<QTraces>, StudyError> {
         .map(|(env, agent)| {
             let first = runs.join(job_name(env, agent, seeds[0]));
             let config = read_config(&first)?;
-            let q_bound = match (config.make_env()?.reward_bound(), gamma_of(&config, agent)) {
-                (Some(r), Some(g)) if g < 1.0 => Some(r / (1.0 - g)),
+            let q_bound = match (config.make_env()?.reward_bound(), config.agent.gamma()) {
+                (Some(r), g) if g < 1.0 => Some(r / (1.0 - g)),
                 _ => None,
             };
             let seeds = seeds

@@ -179,7 +179,7 @@ pub fn figures(swingups: &[SwingUps]) -> Vec<Figure> {
             })
             .collect();
         let series = |pick: &dyn Fn(&SwingUpComparison) -> &episode::SwingUpRun,
-                      f: &dyn Fn(&crate::agent::Transition) -> f64| {
+                      f: &dyn Fn(&crate::policy::Transition) -> f64| {
             let curves: Vec<Vec<(f64, f64)>> = c
                 .seeds
                 .iter()
@@ -188,7 +188,7 @@ pub fn figures(swingups: &[SwingUps]) -> Vec<Figure> {
             let m = mean_curve(&curves);
             (m.points, m.band)
         };
-        let both = |f: &dyn Fn(&crate::agent::Transition) -> f64| -> Vec<Curve> {
+        let both = |f: &dyn Fn(&crate::policy::Transition) -> f64| -> Vec<Curve> {
             let (p, b) = series(&|s: &SwingUpComparison| &s.pure, f);
             let (hp, hb) = series(&|s: &SwingUpComparison| &s.hybrid, f);
             let n = c.seeds.len();
@@ -199,7 +199,7 @@ pub fn figures(swingups: &[SwingUps]) -> Vec<Figure> {
         };
         let mut panels = Vec::new();
         for (i, name) in names.iter().enumerate() {
-            let value = move |st: &crate::agent::Transition| {
+            let value = move |st: &crate::policy::Transition| {
                 if i == pole {
                     wrap_angle(st.state[i]).abs()
                 } else {
@@ -211,7 +211,7 @@ pub fn figures(swingups: &[SwingUps]) -> Vec<Figure> {
         panels.push(Panel {
             y_label: "action u".into(),
             log_y: false,
-            curves: both(&|st: &crate::agent::Transition| st.action[0]),
+            curves: both(&|st: &crate::policy::Transition| st.action[0]),
         });
         figs.push(Figure {
             file: format!("figures/swingup_{}.png", c.env),

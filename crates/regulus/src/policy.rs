@@ -1,0 +1,207 @@
+//! Everything that acts is a [`Policy`]: random, zero, LQR, a trained actor, the hybrid — so
+//! every evaluation and study can compare any of them on the same env. This module also runs
+//! policies: whole recorded episodes ([`rollout`]) and batches of scored ones
+//! ([`run_episodes`]). It depends on `env/` only, so `control/`, `agent/` and `study/` all
+//! build on it.
+
+use crate::env::{Action, Env, EnvError, Space};
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+/// Maps what an env shows to an action.
+///
+/// The action buffer has the action space's dimension; for a `Discrete` space it has length 1
+/// and holds the index as `f64` (see [`to_env_action`]). Continuous actions are in the env's
+/// action units (for regulus's plant envs, [-1, 1]).
+pub trait Policy: Send {
+    /// A short name for tables and legends.
+    fn name(&self) -> String;
+    /// Writes the action for observation `obs` and raw plant state `state` into `action`.
+    fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError>;
+    /// Called at the start of every episode (for policies with internal state or noise).
+    fn reset(&mut self, _seed: Option<u64>) {}
+}
+
+/// Interprets an action buffer for `space` as an [`Action`].
+pub fn to_env_action<'a>(space: &Space, action: &'a [f64]) -> Action<'a> {
+    match space {
+        Space::Discrete { .. } => Action::Discrete(action[0].max(0.0) as usize),
+        Space::Box { .. } => Action::Continuous(action),
+    }
+}
+
+/// Always the action 0 (for `Discrete` spaces, the index 0).
+#[derive(Debug, Clone, Default)]
+pub struct ZeroPolicy;
+
+impl Policy for ZeroPolicy {
+    fn name(&self) -> String {
+        "zero".into()
+    }
+    fn act(&mut self, _obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
+        action.fill(0.0);
+        Ok(())
+    }
+}
+
+/// Uniform draws from the action space, from its own seeded generator.
+#[derive(Debug, Clone)]
+pub struct RandomPolicy {
+    space: Space,
+    rng: Pcg64Mcg,
+}
+
+impl RandomPolicy {
+    /// A random policy over `space`, seeded with `seed`.
+    pub fn new(space: Space, seed: u64) -> Self {
+        Self { space, rng: Pcg64Mcg::seed_from_u64(seed) }
+    }
+}
+
+impl Policy for RandomPolicy {
+    fn name(&self) -> String {
+        "random".into()
+    }
+    fn act(&mut self, _obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
+        self.space.sample(&mut self.rng, action);
+        Ok(())
+    }
+    fn reset(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            self.rng = Pcg64Mcg::seed_from_u64(seed);
+        }
+    }
+}
+
+/// One recorded step of a [`rollout`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition {
+    /// Step number, from 1.
+    pub step: usize,
+    /// Time after the step, seconds.
+    pub time: f64,
+    /// Raw plant state after the step.
+    pub state: Vec<f64>,
+    /// Physical action applied during the step.
+    pub action: Vec<f64>,
+    /// Reward of the step.
+    pub reward: f64,
+    /// The step terminated the episode.
+    pub terminated: bool,
+    /// The step truncated the episode.
+    pub truncated: bool,
+    /// The env's `is_success` after the step (tasks with a goal).
+    pub is_success: Option<bool>,
+}
+
+/// A recorded episode: the initial state and one [`Transition`] per step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Raw plant state after the reset.
+    pub initial_state: Vec<f64>,
+    /// The steps.
+    pub steps: Vec<Transition>,
+}
+
+impl Trajectory {
+    /// Sum of the rewards.
+    pub fn total_reward(&self) -> f64 {
+        self.steps.iter().map(|s| s.reward).sum()
+    }
+
+    /// Whether the episode ended at the task's goal (`None` for tasks without one).
+    pub fn is_success(&self) -> Option<bool> {
+        self.steps.last().and_then(|s| s.is_success)
+    }
+}
+
+/// What [`run_episodes`] measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeResults {
+    /// The return of each episode.
+    pub returns: Vec<f64>,
+    /// The length of each episode in steps (shorter than the horizon when it terminated).
+    pub lengths: Vec<usize>,
+    /// The share of episodes that ended at the task's goal, for tasks with one.
+    pub success_rate: Option<f64>,
+}
+
+/// `episodes` whole episodes of `policy`, episode k from the reset seeded `first_seed + k`
+/// (the policy's generator reseeded alike). Nothing is recorded per step, so the training
+/// loop's periodic evaluations ([`crate::train::evaluate`]) cost no allocation per step.
+pub fn run_episodes(
+    env: &mut dyn Env,
+    policy: &mut dyn Policy,
+    episodes: usize,
+    first_seed: u64,
+) -> Result<EpisodeResults, EnvError> {
+    let space = env.action_space().clone();
+    let mut action = vec![0.0; space.dim()];
+    let mut obs = Vec::new();
+    let mut returns = Vec::with_capacity(episodes);
+    let mut lengths = Vec::with_capacity(episodes);
+    let mut successes = Vec::new();
+    for k in 0..episodes as u64 {
+        let seed = Some(first_seed.wrapping_add(k));
+        let (first, _) = env.reset(seed, &crate::env::ResetOptions::default())?;
+        obs.clear();
+        obs.extend_from_slice(first);
+        policy.reset(seed);
+        let (mut total, mut length) = (0.0, 0);
+        loop {
+            policy.act(&obs, env.state(), &mut action)?;
+            let step = env.step(to_env_action(&space, &action))?;
+            total += step.reward;
+            length += 1;
+            obs.copy_from_slice(step.obs);
+            if step.terminated || step.truncated {
+                successes.extend(step.info.is_success);
+                break;
+            }
+        }
+        returns.push(total);
+        lengths.push(length);
+    }
+    let success_rate = (!successes.is_empty())
+        .then(|| successes.iter().filter(|s| **s).count() as f64 / successes.len() as f64);
+    Ok(EpisodeResults { returns, lengths, success_rate })
+}
+
+/// Runs `policy` in `env` for at most `max_steps` steps or until the episode ends, from a
+/// reset with `seed` and `options`.
+pub fn rollout(
+    env: &mut dyn Env,
+    policy: &mut dyn Policy,
+    max_steps: usize,
+    seed: Option<u64>,
+    options: &crate::env::ResetOptions,
+) -> Result<Trajectory, EnvError> {
+    let (obs, _) = env.reset(seed, options)?;
+    let mut obs = obs.to_vec();
+    let initial_state = env.state().to_vec();
+    policy.reset(seed);
+    let space = env.action_space().clone();
+    let mut action = vec![0.0; space.dim()];
+    let mut steps = Vec::with_capacity(max_steps.min(100_000));
+    for k in 1..=max_steps {
+        policy.act(&obs, env.state(), &mut action)?;
+        let step = env.step(to_env_action(&space, &action))?;
+        obs.copy_from_slice(step.obs);
+        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+        let is_success = step.info.is_success;
+        steps.push(Transition {
+            step: k,
+            time: k as f64 * env.dt(),
+            state: env.state().to_vec(),
+            action: env.applied_action().to_vec(),
+            reward,
+            terminated,
+            truncated,
+            is_success,
+        });
+        if terminated || truncated {
+            break;
+        }
+    }
+    Ok(Trajectory { initial_state, steps })
+}

@@ -1,0 +1,187 @@
+//! The on-policy rollout buffer: T steps of N env copies collected by the current policy,
+//! with their generalized advantage estimates (Schulman et al. 2016), as SB3's
+//! `RolloutBuffer`. It is filled and emptied once per update, unlike the replay buffers
+//! beside it, which keep transitions across updates.
+
+/// GAE(γ, λ) over a rollout stored step-major (row `t · n_envs + e` is env copy `e` at step
+/// `t`), as SB3's `RolloutBuffer.compute_returns_and_advantage`:
+///
+/// ```text
+/// δ_t = r_t + γ (1 − done_t) V_{t+1} − V_t        (V_{T} = last_values)
+/// Â_t = δ_t + γ λ (1 − done_t) Â_{t+1}
+/// R̂_t = Â_t + V_t
+/// ```
+/// `done_t` is 1 where step t ended an episode (terminated *or* truncated); a truncated
+/// step's reward already holds the bootstrap `γ V(final observation)`, so that a time limit
+/// does not read as a terminal state.
+///
+/// # Panics
+/// If the slices do not all hold `T × n_envs` values (`last_values`: `n_envs`).
+#[allow(clippy::too_many_arguments)]
+pub fn compute_gae(
+    rewards: &[f32],
+    values: &[f32],
+    dones: &[f32],
+    last_values: &[f32],
+    n_envs: usize,
+    gamma: f32,
+    lambda: f32,
+    advantages: &mut [f32],
+    returns: &mut [f32],
+) {
+    let n = rewards.len();
+    assert!(n_envs > 0 && n % n_envs == 0, "compute_gae: the rollout is not T × n_envs");
+    assert!(
+        values.len() == n && dones.len() == n && advantages.len() == n && returns.len() == n,
+        "compute_gae: rewards, values, dones, advantages and returns differ in length"
+    );
+    assert_eq!(last_values.len(), n_envs, "compute_gae: last_values is not n_envs long");
+    let steps = n / n_envs;
+    for (e, &last_value) in last_values.iter().enumerate() {
+        let mut last_gae = 0.0f32;
+        for t in (0..steps).rev() {
+            let k = t * n_envs + e;
+            let next_value = if t + 1 == steps { last_value } else { values[k + n_envs] };
+            let not_done = 1.0 - dones[k];
+            let delta = rewards[k] + gamma * next_value * not_done - values[k];
+            last_gae = delta + gamma * lambda * not_done * last_gae;
+            advantages[k] = last_gae;
+            returns[k] = last_gae + values[k];
+        }
+    }
+}
+
+/// One rollout of T steps of N env copies, stored step-major in preallocated arrays.
+#[derive(Debug, Clone)]
+pub struct RolloutBuffer {
+    n_steps: usize,
+    n_envs: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    len: usize,
+    obs: Vec<f32>,
+    actions: Vec<f32>,
+    log_probs: Vec<f32>,
+    values: Vec<f32>,
+    rewards: Vec<f32>,
+    dones: Vec<f32>,
+    advantages: Vec<f32>,
+    returns: Vec<f32>,
+}
+
+impl RolloutBuffer {
+    /// A buffer for `n_steps` steps of `n_envs` copies.
+    pub fn new(n_steps: usize, n_envs: usize, obs_dim: usize, act_dim: usize) -> Self {
+        let n = n_steps * n_envs;
+        Self {
+            n_steps,
+            n_envs,
+            obs_dim,
+            act_dim,
+            len: 0,
+            obs: vec![0.0; n * obs_dim],
+            actions: vec![0.0; n * act_dim],
+            log_probs: vec![0.0; n],
+            values: vec![0.0; n],
+            rewards: vec![0.0; n],
+            dones: vec![0.0; n],
+            advantages: vec![0.0; n],
+            returns: vec![0.0; n],
+        }
+    }
+
+    /// Empties the buffer (nothing is freed).
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Steps stored so far.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether no step is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Whether all `n_steps` steps are stored.
+    pub fn is_full(&self) -> bool {
+        self.len == self.n_steps
+    }
+
+    /// Stores one step of every copy: the observations the actions were chosen on
+    /// (`n_envs × obs_dim`), the unclipped actions and their log-probabilities, the value
+    /// estimates, the rewards (with the truncation bootstrap added) and the done flags.
+    ///
+    /// # Panics
+    /// If the buffer is full or a slice has the wrong length.
+    pub fn push(
+        &mut self,
+        obs: &[f32],
+        actions: &[f32],
+        log_probs: &[f32],
+        values: &[f32],
+        rewards: &[f32],
+        dones: &[bool],
+    ) {
+        assert!(self.len < self.n_steps, "RolloutBuffer::push: the buffer is full");
+        let (n, t) = (self.n_envs, self.len);
+        let rows = t * n..(t + 1) * n;
+        self.obs[t * n * self.obs_dim..(t + 1) * n * self.obs_dim].copy_from_slice(obs);
+        self.actions[t * n * self.act_dim..(t + 1) * n * self.act_dim].copy_from_slice(actions);
+        self.log_probs[rows.clone()].copy_from_slice(log_probs);
+        self.values[rows.clone()].copy_from_slice(values);
+        self.rewards[rows.clone()].copy_from_slice(rewards);
+        for (d, &done) in self.dones[rows].iter_mut().zip(dones) {
+            *d = if done { 1.0 } else { 0.0 };
+        }
+        self.len += 1;
+    }
+
+    /// Computes advantages and returns of the full buffer by [`compute_gae`], with
+    /// `last_values` = V of the observations after the last step.
+    pub fn compute_returns_and_advantages(&mut self, last_values: &[f32], gamma: f32, lambda: f32) {
+        assert!(self.is_full(), "RolloutBuffer: compute advantages of a full rollout");
+        compute_gae(
+            &self.rewards,
+            &self.values,
+            &self.dones,
+            last_values,
+            self.n_envs,
+            gamma,
+            lambda,
+            &mut self.advantages,
+            &mut self.returns,
+        );
+    }
+
+    /// Observations the actions were chosen on, step-major (`obs_dim` values per row).
+    pub fn obs(&self) -> &[f32] {
+        &self.obs
+    }
+    /// Unclipped actions, step-major (`act_dim` values per row).
+    pub fn actions(&self) -> &[f32] {
+        &self.actions
+    }
+    /// Log-probabilities of the actions under the collecting policy.
+    pub fn log_probs(&self) -> &[f32] {
+        &self.log_probs
+    }
+    /// Rewards, step-major.
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+    /// Value estimates at collection time, step-major.
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+    /// Advantages Â (after [`RolloutBuffer::compute_returns_and_advantages`]).
+    pub fn advantages(&self) -> &[f32] {
+        &self.advantages
+    }
+    /// Returns R̂ = Â + V.
+    pub fn returns(&self) -> &[f32] {
+        &self.returns
+    }
+}

@@ -1,0 +1,214 @@
+//! The training loop for off-policy agents (DQN, DDPG, TD3, SAC), SB3's `OffPolicyAlgorithm`
+//! order, per environment step:
+//!
+//! 0. at every env reset, tell the agent a new episode starts ([`Agent::on_episode_start`]:
+//!    DDPG's and TD3's Ornstein-Uhlenbeck noise restarts from 0, as in SB3);
+//! 1. act: uniformly at random during the first `learning_starts` steps, then the agent's
+//!    exploring action;
+//! 2. step the env and store (o, a, r, o′, terminated) — truncation is *not* terminal, so
+//!    targets bootstrap through time limits;
+//! 3. every `train_freq` steps after warm-up, run `gradient_steps` updates;
+//! 4. every `eval_every` steps, run `eval_episodes` deterministic episodes on a separate env;
+//!    stop when their mean return reaches `stop_return` (the thesis stops there, §3.2);
+//! 5. at an episode's end: log it, report progress (the caller may stop the run here),
+//!    checkpoint when one is due, and reset.
+//!
+//! Over-estimation check (thesis Fig. 11): when the env knows a reward bound r_max
+//! ([`Env::reward_bound`]) and the agent a Q bound for it ([`OffPolicyAgent::q_bound`],
+//! r⁺/(1 − γ)), every window of `log_updates_every` updates — the rows of `updates.csv` —
+//! compares the mean Q of each critic with that bound. No true Q value exceeds it, so a
+//! window above it is over-estimation, not noise; the first such window is recorded once per
+//! run ([`QOverestimate`]: `warnings.csv`, [`Progress::q_overestimate`],
+//! [`TrainSummary::q_overestimate`], and the checkpoint, so a resumed run does not repeat it).
+//!
+//! Every episode starts from a reset seeded by the loop's own generator, so the env's internal
+//! generator never needs saving; checkpoints are taken at episode boundaries and hold the
+//! networks, optimizers, replay buffer, generator states and counters.
+
+use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
+use super::shared::{self, Evaluations};
+use super::{LoopConfig, LoopState, Progress, QOverestimate, RunDir, TrainError, TrainSummary};
+use crate::agent::{Agent, OffPolicyAgent};
+use crate::env::{Env, ResetOptions};
+use crate::policy::to_env_action;
+use crate::replay::ReplayBuffer;
+use rand::Rng;
+use std::ops::ControlFlow;
+
+/// Runs (or continues, from `state`) the off-policy loop; see the module docs. Writes the
+/// metric logs and checkpoints into `run` when given.
+#[allow(clippy::too_many_arguments)]
+pub fn train(
+    config: &LoopConfig,
+    env: &mut dyn Env,
+    eval_env: &mut dyn Env,
+    agent: &mut dyn OffPolicyAgent,
+    replay: &mut dyn ReplayBuffer,
+    state: &mut LoopState,
+    run: Option<&RunDir>,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<TrainSummary, TrainError> {
+    config.validate()?;
+    let started = std::time::Instant::now();
+    let mut log = shared::open_log(run, state)?;
+    let space = env.action_space().clone();
+    let mut action = vec![0.0; space.dim()];
+    let mut action_f32 = vec![0.0f32; space.dim()];
+    let mut obs = Vec::new();
+    reset(env, agent, state, &mut obs)?;
+    let mut next_obs = obs.clone();
+    let (mut episode_return, mut episode_len) = (0.0, 0u64);
+    let mut since_checkpoint = 0u64;
+    let mut evaluations = Evaluations::new(config, state);
+    let mut window = UpdateWindow::new(config, env.reward_bound());
+    let mut interrupted = false;
+    while state.step < config.total_steps && !state.stopped {
+        // 1. Act.
+        if state.step < config.learning_starts {
+            space.sample(&mut state.rng, &mut action);
+        } else {
+            agent.act_explore(&obs, state.step, &mut action);
+        }
+        // 2. Step and store.
+        let step = env.step(to_env_action(&space, &action))?;
+        copy_f32(step.obs, &mut next_obs);
+        copy_f32(&action, &mut action_f32);
+        let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+        replay.push(&obs, &action_f32, reward as f32, &next_obs, terminated);
+        state.step += 1;
+        since_checkpoint += 1;
+        episode_return += reward;
+        episode_len += 1;
+        obs.copy_from_slice(&next_obs);
+        agent.on_step(state.step);
+        // 3. Learn.
+        if state.step > config.learning_starts && state.step % config.train_freq == 0 && !replay.is_empty() {
+            for _ in 0..config.gradient_steps {
+                let stats = agent.update(replay, &mut state.rng);
+                state.updates += 1;
+                let record = UpdateRecord { step: state.step, updates: state.updates, ..stats.into() };
+                window.add(record, agent, state, log.as_mut())?;
+            }
+        }
+        // 4. Evaluate.
+        evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
+        // 5. End the episode.
+        if terminated || truncated {
+            state.episodes += 1;
+            let record = EpisodeRecord {
+                step: state.step,
+                episode: state.episodes,
+                episode_return,
+                length: episode_len,
+                terminated,
+            };
+            log.as_mut().map(|l| l.episode(&record)).transpose()?;
+            if progress(&shared::progress(config, state, episode_return)).is_break() {
+                // The final checkpoint below is taken at this episode boundary, so `resume`
+                // continues exactly where this run would have gone on.
+                interrupted = true;
+                break;
+            }
+            (episode_return, episode_len) = (0.0, 0);
+            // Checkpoint at the boundary, before the next reset draws from the generator.
+            if let Some(dir) =
+                run.filter(|_| config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every)
+            {
+                shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
+                since_checkpoint = 0;
+            }
+            reset(env, agent, state, &mut obs)?;
+        }
+    }
+    window.close(agent, state, log.as_mut())?;
+    if let Some(dir) = run {
+        // The final checkpoint is what `eval` and `simulate --policy DIR` load, and what
+        // `--resume` continues from (with more steps, or after an interruption).
+        shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
+    }
+    Ok(shared::summary(state, interrupted, started))
+}
+
+/// Starts an episode from a reset seeded by the loop's generator.
+fn reset(
+    env: &mut dyn Env,
+    agent: &mut dyn Agent,
+    state: &mut LoopState,
+    obs: &mut Vec<f32>,
+) -> Result<(), TrainError> {
+    let (first, _) = env.reset(Some(state.rng.random()), &ResetOptions::default())?;
+    obs.clear();
+    obs.extend(first.iter().map(|&v| v as f32));
+    agent.on_episode_start();
+    Ok(())
+}
+
+fn copy_f32(from: &[f64], to: &mut [f32]) {
+    for (d, s) in to.iter_mut().zip(from) {
+        *d = *s as f32;
+    }
+}
+
+/// The updates since the last row of `updates.csv` (`log_updates_every` of them make a
+/// row), and the over-estimation check that each row's means go through.
+struct UpdateWindow {
+    pending: Vec<UpdateRecord>,
+    size: u64,
+    reward_bound: Option<f64>,
+}
+
+impl UpdateWindow {
+    fn new(config: &LoopConfig, reward_bound: Option<f64>) -> Self {
+        Self { pending: Vec::new(), size: config.log_updates_every, reward_bound }
+    }
+
+    /// Adds an update; a full window becomes a row.
+    fn add(
+        &mut self,
+        record: UpdateRecord,
+        agent: &dyn OffPolicyAgent,
+        state: &mut LoopState,
+        log: Option<&mut MetricsLog>,
+    ) -> Result<(), TrainError> {
+        self.pending.push(record);
+        if self.pending.len() as u64 >= self.size {
+            self.close(agent, state, log)?;
+        }
+        Ok(())
+    }
+
+    /// Logs the mean of the pending updates and, until a warning has been raised, checks
+    /// each critic's mean Q against the agent's bound (asked now: SAC's moves with α).
+    fn close(
+        &mut self,
+        agent: &dyn OffPolicyAgent,
+        state: &mut LoopState,
+        mut log: Option<&mut MetricsLog>,
+    ) -> Result<(), TrainError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let row = UpdateRecord::mean(&self.pending);
+        self.pending.clear();
+        if let Some(log) = log.as_deref_mut() {
+            log.update(&row)?;
+        }
+        if state.q_overestimate.is_some() {
+            return Ok(());
+        }
+        let Some(bound) = self.reward_bound.and_then(|r| agent.q_bound(r)) else {
+            return Ok(());
+        };
+        let over = [(1, Some(row.mean_q)), (2, row.mean_q2)]
+            .into_iter()
+            .find_map(|(critic, q)| q.filter(|&q| q > bound).map(|q| (critic, q)));
+        if let Some((critic, mean_q)) = over {
+            let warning = QOverestimate { step: row.step, updates: row.updates, critic, mean_q, bound };
+            state.q_overestimate = Some(warning);
+            if let Some(log) = log {
+                log.q_overestimate(&warning)?;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,102 @@
+//! The pieces both training loops share: the periodic evaluation with its stop criterion,
+//! the progress report, the final checkpoint and the summary.
+
+use super::checkpoint;
+use super::metrics::{EvalRecord, MetricsLog};
+use super::{mean_std, LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary};
+use crate::agent::Agent;
+use crate::env::Env;
+use crate::replay::ReplayBuffer;
+
+/// Opens the run directory's logs (none without a run directory), keeping the rows up to
+/// the step the run continues from.
+pub(super) fn open_log(run: Option<&RunDir>, state: &LoopState) -> Result<Option<MetricsLog>, TrainError> {
+    run.map(|dir| MetricsLog::open(&dir.path, state.step)).transpose()
+}
+
+/// Evaluations every `eval_every` env steps: `eval_episodes` deterministic episodes of the
+/// agent's current policy on a separate env, each from a reset seeded `1 000 000 + step + k`,
+/// so that evaluations never share a start with training.
+pub(super) struct Evaluations {
+    /// The multiple of `eval_every` at which the last evaluation was due.
+    last_due: u64,
+}
+
+impl Evaluations {
+    /// The schedule for a run at `state.step` (a resumed run keeps its rhythm).
+    pub fn new(config: &LoopConfig, state: &LoopState) -> Self {
+        Self { last_due: state.step - state.step % config.eval_every.max(1) }
+    }
+
+    /// Evaluates when one is due, logs it, and sets `state.stopped` when the mean return
+    /// reaches `stop_return` (the thesis stops there, §3.2).
+    pub fn run_if_due(
+        &mut self,
+        config: &LoopConfig,
+        eval_env: &mut dyn Env,
+        agent: &dyn Agent,
+        state: &mut LoopState,
+        log: Option<&mut MetricsLog>,
+    ) -> Result<(), TrainError> {
+        if config.eval_every == 0 || state.step < self.last_due + config.eval_every {
+            return Ok(());
+        }
+        self.last_due = state.step - state.step % config.eval_every;
+        let mut policy = agent.policy();
+        let results = crate::policy::run_episodes(
+            eval_env,
+            policy.as_mut(),
+            config.eval_episodes,
+            1_000_000 + state.step,
+        )?;
+        let (mean, std) = mean_std(&results.returns);
+        state.last_eval = Some(mean);
+        if let Some(log) = log {
+            let success_rate = results.success_rate;
+            log.eval(&EvalRecord { step: state.step, mean_return: mean, std_return: std, success_rate })?;
+        }
+        if config.stop_return.is_some_and(|t| mean >= t) {
+            state.stopped = true;
+        }
+        Ok(())
+    }
+}
+
+/// What the loop tells its caller after an episode (off-policy) or a rollout (on-policy).
+pub(super) fn progress(config: &LoopConfig, state: &LoopState, last_return: f64) -> Progress {
+    Progress {
+        step: state.step,
+        total_steps: config.total_steps,
+        episodes: state.episodes,
+        last_return,
+        last_eval: state.last_eval,
+        q_overestimate: state.q_overestimate,
+    }
+}
+
+/// A checkpoint of the run: the logs are flushed first, so that they never lag behind it.
+pub(super) fn save_checkpoint(
+    dir: &RunDir,
+    log: Option<&mut MetricsLog>,
+    agent: &dyn Agent,
+    replay: Option<&dyn ReplayBuffer>,
+    state: &LoopState,
+) -> Result<(), TrainError> {
+    if let Some(log) = log {
+        log.flush()?;
+    }
+    checkpoint::save(&dir.checkpoint(), agent, replay, state)
+}
+
+/// The summary of a call that started at `started`.
+pub(super) fn summary(state: &LoopState, interrupted: bool, started: std::time::Instant) -> TrainSummary {
+    TrainSummary {
+        steps: state.step,
+        episodes: state.episodes,
+        last_eval: state.last_eval,
+        stopped_early: state.stopped,
+        interrupted,
+        seconds: started.elapsed().as_secs_f64(),
+        q_overestimate: state.q_overestimate,
+    }
+}
