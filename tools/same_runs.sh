@@ -23,14 +23,18 @@ if [ -z "${OLD_BIN:-}" ]; then
   REV=${1:?give a git revision to compare against, or set OLD_BIN}
   TREE=$(mktemp -d /tmp/regulus-ref.XXXXXX)
   git worktree add --detach -q "$TREE" "$REV"
-  trap 'git -C "$ROOT" worktree remove --force "$TREE"' EXIT
+  trap 'git -C "$ROOT" worktree remove --force "$TREE"; rm -rf "${BIN_DIR:-}"' EXIT
   echo "building the reference ($REV = $(git rev-parse --short "$REV")) in $TREE"
   cargo build --release -q -p regulus-cli --manifest-path "$TREE/Cargo.toml" --target-dir "$ROOT/target/same-runs-ref"
   OLD_BIN=$ROOT/target/same-runs-ref/release/regulus
 fi
 echo "building the current tree"
 cargo build --release -q -p regulus-cli
-NEW_BIN=$ROOT/target/release/regulus
+# A copy, so that a rebuild while the runs go on cannot change the binary under them.
+BIN_DIR=$(mktemp -d /tmp/regulus-same-runs.XXXXXX)
+cp "$ROOT/target/release/regulus" "$BIN_DIR/regulus"
+NEW_BIN=$BIN_DIR/regulus
+[ -n "${TREE:-}" ] || trap 'rm -rf "$BIN_DIR"' EXIT
 
 # agent env steps: one env per agent, small budgets, checkpoints and evaluations included.
 RUNS=(

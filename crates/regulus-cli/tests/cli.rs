@@ -299,3 +299,46 @@ fn study_dp_vs_dqn_writes_its_data_and_figure() {
     let o = regulus(&["study", "dp-vs-dq", "--out", dir.to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("available: dp-vs-dqn"), "{}", stderr(&o));
 }
+
+#[test]
+fn an_installed_binary_finds_its_presets_from_any_directory() {
+    // What `cargo install` makes: the binary alone in a bin directory, run from elsewhere.
+    let dir = temp_dir("installed");
+    let (bin, work) = (dir.join("bin"), dir.join("work"));
+    std::fs::create_dir_all(&bin).unwrap();
+    std::fs::create_dir_all(&work).unwrap();
+    let exe = bin.join("regulus");
+    std::fs::copy(env!("CARGO_BIN_EXE_regulus"), &exe).unwrap();
+    let train = |out: &str| {
+        Command::new(&exe)
+            .current_dir(&work)
+            .args(["train", "--env", "CartPole-v1", "--agent", "dqn", "--steps", "300", "--quiet"])
+            .args(["--set", "loop.learning_starts=100", "--set", "loop.eval_every=0", "--out", out])
+            .output()
+            .unwrap()
+    };
+    let o = train("built-in");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("using the built-in preset CartPole-v1.dqn"), "{}", stderr(&o));
+    // The preset's settings reached the run (the zoo's CartPole DQN has 256×256 layers).
+    let config = std::fs::read_to_string(work.join("built-in/config.toml")).unwrap();
+    assert!(config.contains("hidden = [256, 256]"), "{config}");
+    // configs/ beside the executable comes before the built-in copy, and ./configs before both.
+    let preset = include_str!("../../../configs/CartPole-v1.dqn.toml");
+    std::fs::create_dir_all(bin.join("configs")).unwrap();
+    std::fs::write(bin.join("configs/CartPole-v1.dqn.toml"), preset.replace("[256, 256]", "[32, 32]"))
+        .unwrap();
+    let o = train("beside");
+    assert!(
+        stderr(&o).contains(&format!("using the preset {}", bin.join("configs").display())),
+        "{}",
+        stderr(&o)
+    );
+    assert!(std::fs::read_to_string(work.join("beside/config.toml")).unwrap().contains("hidden = [32, 32]"));
+    std::fs::create_dir_all(work.join("configs")).unwrap();
+    std::fs::write(work.join("configs/CartPole-v1.dqn.toml"), preset.replace("[256, 256]", "[16, 16]"))
+        .unwrap();
+    let o = train("here");
+    assert!(stderr(&o).contains("using the preset configs/CartPole-v1.dqn.toml"), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(work.join("here/config.toml")).unwrap().contains("hidden = [16, 16]"));
+}

@@ -4,7 +4,7 @@
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use regulus::agent::ppo::{clipped_surrogate, Ppo, PpoConfig};
-use regulus::agent::Agent;
+use regulus::agent::{Agent, AgentError};
 use regulus::control::lqr::{Design, LqrPolicy};
 use regulus::env::{make, Env, Space, VecEnv};
 use regulus::nn::orthogonal_init;
@@ -140,7 +140,8 @@ fn save_then_load_gives_identical_actions() {
     }
     // Without normalization in the config, the saved statistics are refused.
     let mut c = Ppo::new(pendulum_balance_config(), 3, &[-1.0], &[1.0], 0).unwrap();
-    assert!(c.load(&mut &bytes[..]).unwrap_err().contains("normalize_observations"));
+    let err = c.load(&mut &bytes[..]).unwrap_err();
+    assert!(matches!(&err, AgentError::Load(m) if m.contains("normalize_observations")), "{err}");
 }
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -225,7 +226,7 @@ fn a_wrong_vector_env_is_refused() {
     .unwrap_err();
     assert!(err.to_string().contains("n_envs"), "{err}");
     let err = PpoConfig { clip_range: 0.0, ..PpoConfig::default() }.validate().unwrap_err();
-    assert!(err.contains("clip_range"), "{err}");
+    assert!(matches!(&err, AgentError::Config(m) if m.contains("clip_range")), "{err}");
 }
 
 fn mean_return(env: &mut dyn Env, policy: &mut dyn Policy) -> f64 {

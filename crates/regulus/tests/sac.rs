@@ -4,7 +4,7 @@
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use regulus::agent::sac::{EntCoef, Sac, SacConfig};
-use regulus::agent::{Agent, OffPolicyAgent};
+use regulus::agent::{Agent, AgentError, OffPolicyAgent};
 use regulus::env::{make, Space};
 use regulus::replay::{ReplayBuffer, UniformReplay};
 use regulus::train::off_policy::train;
@@ -75,7 +75,7 @@ fn actions_are_in_the_env_units() {
     policy.act(&[0.1, 0.9, 0.0], &[], &mut a).unwrap();
     assert!(a[0].abs() < 2.0);
     let err = Sac::new(small(None), 3, &[1.0], &[-1.0], 1000, 0).err().unwrap();
-    assert!(err.contains("low < high"), "{err}");
+    assert!(matches!(&err, AgentError::Config(m) if m.contains("low < high")), "{err}");
 }
 
 #[test]
@@ -133,7 +133,7 @@ fn save_then_load_gives_identical_actions_and_updates() {
     // A config with other widths is refused with a hint.
     let mut c = Sac::new(SacConfig { hidden: vec![16], ..small(None) }, 3, &[-2.0], &[2.0], 1000, 0).unwrap();
     let err = c.load(&mut &bytes[..]).unwrap_err();
-    assert!(err.contains("run's own config"), "{err}");
+    assert!(matches!(&err, AgentError::Load(m) if m.contains("run's own config")), "{err}");
 }
 
 #[test]

@@ -11,13 +11,21 @@ use regulus::agent::actor_critic::ActionNoise;
 use regulus::agent::ddpg::{Ddpg, DdpgConfig};
 use regulus::agent::dqn::QLoss;
 use regulus::agent::td3::{ActorBatch, CriticBatch, Td3, Td3Config};
-use regulus::agent::{Agent, OffPolicyAgent, UpdateStats};
+use regulus::agent::{Agent, AgentError, OffPolicyAgent, UpdateStats};
 use regulus::env::{Env, Space};
 use regulus::nn::Mlp;
 use regulus::replay::{Batch, PrioritizedConfig, ReplayBuffer, ReplayConfig};
 use regulus::train::off_policy::train;
 use regulus::train::{evaluate, mean_std, LoopConfig, LoopState, Progress};
 use std::ops::ControlFlow;
+
+/// The message of a load error (any other outcome fails the test).
+fn load_error(result: Result<(), AgentError>) -> String {
+    match result {
+        Err(AgentError::Load(message)) => message,
+        other => panic!("expected a load error, got {other:?}"),
+    }
+}
 
 fn action_box(env: &dyn Env) -> (Vec<f64>, Vec<f64>) {
     match env.action_space() {
@@ -526,7 +534,7 @@ fn a_half_uniform_critic_batch_trains_on_one_prioritized_and_one_uniform_half() 
     let ddpg: DdpgConfig = toml::from_str("critic_batch = \"half_uniform\"").unwrap();
     assert_eq!(ddpg.to_td3().critic_batch, CriticBatch::HalfUniform);
     let one = Td3Config { batch_size: 1, critic_batch: CriticBatch::HalfUniform, ..Td3Config::default() };
-    let err = one.validate().unwrap_err();
+    let err = one.validate().unwrap_err().to_string();
     assert!(err.contains("critic_batch") && err.contains("batch_size"), "{err}");
     assert!(!toml::to_string(&DdpgConfig::default()).unwrap().contains("critic_batch"));
 }
@@ -720,19 +728,20 @@ fn save_then_load_continues_bit_exactly() {
         Td3::new(Td3Config { hidden: vec![8], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0).unwrap();
     let mut big =
         Td3::new(Td3Config { hidden: vec![16], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0).unwrap();
-    let err = big.load(&mut &saved(&small)[..]).unwrap_err();
+    let err = load_error(big.load(&mut &saved(&small)[..]));
     assert!(err.contains("own config"), "{err}");
     // So is one without layer normalization for a config with it.
     let normed = |layer_norm| DdpgConfig { hidden: vec![8], layer_norm, ..DdpgConfig::default() };
     let plain = Ddpg::new(normed(false), 3, &[-2.0], &[2.0], 0, 0).unwrap();
     let err =
-        Ddpg::new(normed(true), 3, &[-2.0], &[2.0], 0, 0).unwrap().load(&mut &saved(&plain)[..]).unwrap_err();
+        load_error(Ddpg::new(normed(true), 3, &[-2.0], &[2.0], 0, 0).unwrap().load(&mut &saved(&plain)[..]));
     assert!(err.contains("layer_norm: false") && err.contains("own config"), "{err}");
     let bytes = saved(&small);
-    let err = Td3::new(Td3Config { hidden: vec![8], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0)
-        .unwrap()
-        .load(&mut &bytes[..bytes.len() - 3])
-        .unwrap_err();
+    let err = load_error(
+        Td3::new(Td3Config { hidden: vec![8], ..Td3Config::default() }, 3, &[-2.0], &[2.0], 0, 0)
+            .unwrap()
+            .load(&mut &bytes[..bytes.len() - 3]),
+    );
     assert!(err.contains("agent state"), "{err}");
 }
 
@@ -809,7 +818,7 @@ fn the_training_loop_allocates_nothing_per_step() {
 
 #[test]
 fn bad_configs_are_refused_with_the_offending_setting() {
-    let new = |c: Td3Config| Td3::new(c, 3, &[-2.0], &[2.0], 0, 0).err().unwrap();
+    let new = |c: Td3Config| Td3::new(c, 3, &[-2.0], &[2.0], 0, 0).err().unwrap().to_string();
     let d = Td3Config::default;
     for (config, needle) in [
         (Td3Config { policy_delay: 0, ..d() }, "policy_delay"),
@@ -840,8 +849,10 @@ fn bad_configs_are_refused_with_the_offending_setting() {
         let err = new(config);
         assert!(err.contains(needle) && err.starts_with("td3."), "{needle}: {err}");
     }
-    let err =
-        Ddpg::new(DdpgConfig { tau: 2.0, ..DdpgConfig::default() }, 3, &[-2.0], &[2.0], 0, 0).err().unwrap();
+    let err = Ddpg::new(DdpgConfig { tau: 2.0, ..DdpgConfig::default() }, 3, &[-2.0], &[2.0], 0, 0)
+        .err()
+        .unwrap()
+        .to_string();
     assert!(err.starts_with("ddpg.tau"), "{err}");
     // Action boxes.
     for (low, high, needle) in [
@@ -850,7 +861,7 @@ fn bad_configs_are_refused_with_the_offending_setting() {
         (&[1.0][..], &[1.0][..], "low < high"),
         (&[f64::NEG_INFINITY][..], &[1.0][..], "finite"),
     ] {
-        let err = Td3::new(d(), 3, low, high, 0, 0).err().unwrap();
+        let err = Td3::new(d(), 3, low, high, 0, 0).err().unwrap().to_string();
         assert!(err.contains(needle), "{needle}: {err}");
     }
     // TOML: a typo and an unknown noise kind are named.
@@ -899,7 +910,7 @@ impl Agent for EpisodeSpy {
     fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
         self.inner.save(w)
     }
-    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String> {
+    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), AgentError> {
         self.inner.load(r)
     }
 }

@@ -10,6 +10,7 @@
 //! its clipping are defined — as in Stable-Baselines3, whose σ = 0.1 means 10 % of the
 //! half-range of every action coordinate.
 
+use super::AgentError;
 use crate::env::EnvError;
 use crate::nn::Mlp;
 use crate::policy::Policy;
@@ -68,24 +69,26 @@ impl Default for ActionNoise {
 
 impl ActionNoise {
     /// Checks σ, θ and dt; `section` names the config section in messages.
-    pub fn validate(&self, section: &str) -> Result<(), String> {
+    pub fn validate(&self, section: &str) -> Result<(), AgentError> {
         let ok = |v: f64| v.is_finite() && v >= 0.0;
         match *self {
             ActionNoise::None => Ok(()),
             ActionNoise::Gaussian { sigma } if ok(sigma) => Ok(()),
             ActionNoise::Gaussian { sigma } => {
-                Err(format!("{section}.action_noise.sigma = {sigma} must be a finite number ≥ 0 (e.g. 0.1)"))
+                Err(format!("{section}.action_noise.sigma = {sigma} must be a finite number ≥ 0 (e.g. 0.1)")
+                    .into())
             }
             ActionNoise::OrnsteinUhlenbeck { sigma, theta, dt } => {
                 if !ok(sigma) {
                     return Err(format!(
                         "{section}.action_noise.sigma = {sigma} must be a finite number ≥ 0 (e.g. 0.1)"
-                    ));
+                    )
+                    .into());
                 }
                 if !(theta.is_finite() && theta > 0.0 && dt.is_finite() && dt > 0.0) {
                     return Err(format!(
                         "{section}.action_noise: theta = {theta} and dt = {dt} must be finite and > 0 (defaults 0.15, 0.01)"
-                    ));
+                    ).into());
                 }
                 Ok(())
             }
@@ -127,19 +130,20 @@ pub struct ActionBox {
 
 impl ActionBox {
     /// The box `[low, high]`; every bound finite, `low < high`, at least one coordinate.
-    pub fn new(low: &[f64], high: &[f64]) -> Result<Self, String> {
+    pub fn new(low: &[f64], high: &[f64]) -> Result<Self, AgentError> {
         if low.is_empty() || low.len() != high.len() {
             return Err(format!(
                 "the action box needs as many lower as upper bounds, and at least one (got {} and {})",
                 low.len(),
                 high.len()
-            ));
+            )
+            .into());
         }
         for (i, (l, h)) in low.iter().zip(high).enumerate() {
             if !(l.is_finite() && h.is_finite() && l < h) {
                 return Err(format!(
                     "action coordinate {i} has bounds [{l}, {h}]; a deterministic actor needs finite bounds with low < high"
-                ));
+                ).into());
             }
         }
         let to_unit_mul = low.iter().zip(high).map(|(l, h)| (2.0 / (h - l)) as f32).collect();

@@ -30,7 +30,7 @@
 use super::actor_critic::ActionNoise;
 use super::dqn::QLoss;
 use super::td3::{ActorBatch, CriticBatch, Td3, Td3Config};
-use super::{Agent, OffPolicyAgent, UpdateStats};
+use super::{Agent, AgentError, OffPolicyAgent, UpdateStats};
 use crate::policy::Policy;
 use crate::replay::ReplayBuffer;
 use rand_pcg::Pcg64Mcg;
@@ -166,7 +166,7 @@ impl DdpgConfig {
     }
 
     /// Checks the hyperparameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AgentError> {
         self.to_td3().validate_in("ddpg")
     }
 }
@@ -184,7 +184,7 @@ impl Ddpg {
         action_high: &[f64],
         total_steps: u64,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AgentError> {
         Td3::build("ddpg", "ddpg", config.to_td3(), obs_dim, action_low, action_high, total_steps, seed)
             .map(Ddpg)
     }
@@ -213,7 +213,7 @@ impl Agent for Ddpg {
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         self.0.save(w)
     }
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
         self.0.load(r)
     }
 }

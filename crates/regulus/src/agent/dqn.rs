@@ -17,7 +17,7 @@
 
 use super::config_checks::{network_and_discount, soft_update_rate};
 use super::persist::{self, Slot};
-use super::{Agent, OffPolicyAgent, UpdateStats};
+use super::{Agent, AgentError, OffPolicyAgent, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
     clip_grad_norm, dueling_backward, dueling_forward, huber, mse, polyak_update, Activation, Adam,
@@ -100,7 +100,7 @@ impl Default for DqnConfig {
 
 impl DqnConfig {
     /// Checks the hyperparameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AgentError> {
         let prob = |v: f64| (0.0..=1.0).contains(&v);
         network_and_discount("dqn", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
         if self.target_update_interval == 0 {
@@ -165,10 +165,10 @@ impl Dqn {
         n_actions: usize,
         total_steps: u64,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AgentError> {
         config.validate()?;
         if n_actions < 2 {
-            return Err(format!("DQN needs at least 2 discrete actions, the env has {n_actions}"));
+            return Err(format!("DQN needs at least 2 discrete actions, the env has {n_actions}").into());
         }
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let out = if config.dueling { 1 + n_actions } else { n_actions };
@@ -281,10 +281,10 @@ impl Agent for Dqn {
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         persist::save(w, &[(&self.online, Some(&self.adam)), (&self.target, None)], &self.rng)
     }
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
         let spec = self.online.spec().clone();
         let slots = [Slot::trained("online network", &spec), Slot::target("target network", &spec)];
-        let ([online, target], rng) = persist::load_fixed(r, &slots)?;
+        let ([online, target], rng) = persist::load_fixed(r, &slots).map_err(AgentError::Load)?;
         (self.online, self.adam) = online.trained();
         self.target = target.net;
         self.rng = rng;

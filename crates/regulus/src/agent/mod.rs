@@ -4,6 +4,7 @@
 
 pub mod actor_critic;
 mod config_checks;
+mod critic;
 pub mod ddpg;
 pub mod dqn;
 mod persist;
@@ -30,6 +31,29 @@ pub struct UpdateStats {
     pub grad_norm: f64,
 }
 
+/// Why an agent could not be built or restored.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AgentError {
+    /// A hyperparameter is invalid, or the agent does not fit the env (its spaces).
+    #[error("{0}")]
+    Config(String),
+    /// Saved state could not be restored into this agent (corrupt, or from another config).
+    #[error("{0}")]
+    Load(String),
+}
+
+impl From<String> for AgentError {
+    fn from(message: String) -> Self {
+        AgentError::Config(message)
+    }
+}
+
+impl From<&str> for AgentError {
+    fn from(message: &str) -> Self {
+        AgentError::Config(message.to_string())
+    }
+}
+
 /// What every learner has, whichever loop trains it.
 pub trait Agent: Send {
     /// The algorithm's name (`dqn`).
@@ -39,7 +63,7 @@ pub trait Agent: Send {
     /// Writes networks, optimizer states and the agent's own generator.
     fn save(&self, w: &mut dyn std::io::Write) -> std::io::Result<()>;
     /// Restores what [`Agent::save`] wrote; the agent must have been built with the same config.
-    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), String>;
+    fn load(&mut self, r: &mut dyn std::io::Read) -> Result<(), AgentError>;
     /// Called by the training loop right after every env reset, before the episode's first
     /// action: agents with per-episode state (the Ornstein-Uhlenbeck exploration noise of
     /// DDPG and TD3) restart it here. The default does nothing.

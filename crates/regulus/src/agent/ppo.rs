@@ -32,12 +32,11 @@
 use super::config_checks::network_and_discount;
 use super::persist::{self, Slot};
 use super::sac::{check_action_box, unscale};
-use super::{Agent, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
-use crate::env::EnvError;
+use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
+use crate::env::{EnvError, RunningMeanStd};
 use crate::nn::{
     clip_grad_norm_many, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
     diag_gaussian_sample, mse, orthogonal_init, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
-    RunningMeanStd,
 };
 use crate::policy::Policy;
 use crate::replay::RolloutBuffer;
@@ -121,7 +120,7 @@ impl Default for PpoConfig {
 
 impl PpoConfig {
     /// Checks the hyperparameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AgentError> {
         let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
         network_and_discount("ppo", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
         if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 {
@@ -131,10 +130,10 @@ impl PpoConfig {
             return Err("ppo: advantage normalization needs n_steps × n_envs ≥ 2".into());
         }
         if !(0.0..=1.0).contains(&self.gae_lambda) {
-            return Err(format!("ppo.gae_lambda = {} must lie in [0, 1]", self.gae_lambda));
+            return Err(format!("ppo.gae_lambda = {} must lie in [0, 1]", self.gae_lambda).into());
         }
         if !(self.clip_range > 0.0 && self.clip_range.is_finite()) {
-            return Err(format!("ppo.clip_range = {} must be > 0", self.clip_range));
+            return Err(format!("ppo.clip_range = {} must be > 0", self.clip_range).into());
         }
         if !finite_nonneg(self.ent_coef) || !finite_nonneg(self.vf_coef) {
             return Err("ppo.ent_coef and ppo.vf_coef must be ≥ 0".into());
@@ -258,7 +257,7 @@ impl Ppo {
         action_low: &[f64],
         action_high: &[f64],
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AgentError> {
         config.validate()?;
         if obs_dim == 0 {
             return Err("PPO needs at least one observation value".into());
@@ -546,13 +545,17 @@ impl Agent for Ppo {
             &extra,
         )
     }
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
         let (actor_spec, critic_spec) = (self.actor.spec().clone(), self.critic.spec().clone());
         let slots = [Slot::trained("actor", &actor_spec), Slot::trained("critic", &critic_spec)];
-        let ([actor, critic], extra): (_, PpoExtra) = persist::load_fixed(r, &slots)?;
+        let ([actor, critic], extra): (_, PpoExtra) =
+            persist::load_fixed(r, &slots).map_err(AgentError::Load)?;
         let d = self.act_dim;
         if extra.log_std.len() != d || extra.log_std_adam_m.len() != d || extra.log_std_adam_v.len() != d {
-            return Err(format!("the saved log σ has {} values, the agent {d}", extra.log_std.len()));
+            return Err(AgentError::Load(format!(
+                "the saved log σ has {} values, the agent {d}",
+                extra.log_std.len()
+            )));
         }
         if extra.obs_rms.is_some() != self.obs_rms.is_some()
             || extra
@@ -560,7 +563,7 @@ impl Agent for Ppo {
                 .as_ref()
                 .is_some_and(|(m, v, _)| m.len() != self.obs_dim || v.len() != self.obs_dim)
         {
-            return Err("the saved observation statistics do not match normalize_observations / the observation width of the config".into());
+            return Err(AgentError::Load("the saved observation statistics do not match normalize_observations / the observation width of the config".into()));
         }
         (self.actor, self.actor_adam) = actor.trained();
         (self.critic, self.critic_adam) = critic.trained();

@@ -24,8 +24,9 @@
 //! [−1, 1] (SB3 stores the scaled action instead — the same numbers).
 
 use super::config_checks::{network_and_discount, soft_update_rate};
+use super::critic::{critic_input, Critic};
 use super::persist::{self, Slot};
-use super::{Agent, OffPolicyAgent, UpdateStats};
+use super::{Agent, AgentError, OffPolicyAgent, UpdateStats};
 use crate::env::EnvError;
 use crate::nn::{
     clip_grad_norm, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec, TanhGaussian,
@@ -124,12 +125,12 @@ impl Default for SacConfig {
 
 impl SacConfig {
     /// Checks the hyperparameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AgentError> {
         network_and_discount("sac", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
         soft_update_rate("sac", self.tau)?;
         match self.ent_coef {
             EntCoef::Auto { init } | EntCoef::Fixed(init) if !(init > 0.0 && init.is_finite()) => {
-                return Err(format!("sac.ent_coef: the coefficient {init} must be > 0"));
+                return Err(format!("sac.ent_coef: the coefficient {init} must be > 0").into());
             }
             _ => {}
         }
@@ -177,13 +178,9 @@ pub struct Sac {
     high: Vec<f32>,
     target_entropy: f32,
     actor: Mlp,
-    q1: Mlp,
-    q2: Mlp,
-    q1_target: Mlp,
-    q2_target: Mlp,
+    /// Q_1 and Q_2 with their targets.
+    critics: [Critic; 2],
     actor_adam: Adam,
-    q1_adam: Adam,
-    q2_adam: Adam,
     /// log α as one parameter (SB3's `log_ent_coef`), with its own Adam.
     log_alpha: [f32; 1],
     alpha_adam: Adam,
@@ -192,23 +189,16 @@ pub struct Sac {
     // Preallocated buffers of one update.
     batch: Batch,
     actor_cache: Cache,
-    q1_cache: Cache,
-    q2_cache: Cache,
     head: TanhGaussian,
     next_head: TanhGaussian,
     next_raw: Vec<f32>,
     q_in: Vec<f32>,
-    q1_out: Vec<f32>,
-    q2_out: Vec<f32>,
     y: Vec<f32>,
-    grad_q: Vec<f32>,
     grad_q_in: Vec<f32>,
     grad_action: Vec<f32>,
     grad_log_prob: Vec<f32>,
     grad_raw: Vec<f32>,
     actor_grads: Vec<f32>,
-    q1_grads: Vec<f32>,
-    q2_grads: Vec<f32>,
     // Buffers of acting.
     act_obs: Vec<f32>,
     act_raw: Vec<f32>,
@@ -248,7 +238,7 @@ impl Sac {
         action_high: &[f64],
         total_steps: u64,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AgentError> {
         config.validate()?;
         if obs_dim == 0 {
             return Err("SAC needs at least one observation value".into());
@@ -259,48 +249,36 @@ impl Sac {
         let a_spec = actor_spec(obs_dim, act_dim, &config.hidden);
         let q_spec = critic_spec(obs_dim, act_dim, &config.hidden);
         let actor = Mlp::new(a_spec.clone(), &mut rng);
-        let q1 = Mlp::new(q_spec.clone(), &mut rng);
-        let q2 = Mlp::new(q_spec.clone(), &mut rng);
-        let adam = |n| Adam::new(n, AdamConfig { lr: config.learning_rate as f32, ..AdamConfig::default() });
+        let adam_config = AdamConfig { lr: config.learning_rate as f32, ..AdamConfig::default() };
+        let adam = |n| Adam::new(n, adam_config);
         let b = config.batch_size;
+        let critics = [(); 2].map(|()| Critic::new(&q_spec, adam_config, b, &mut rng));
         let init_alpha = match config.ent_coef {
             EntCoef::Auto { init } | EntCoef::Fixed(init) => init,
         };
         Ok(Self {
             target_entropy: config.target_entropy.unwrap_or(-(act_dim as f64)) as f32,
             actor_adam: adam(actor.num_params()),
-            q1_adam: adam(q1.num_params()),
-            q2_adam: adam(q2.num_params()),
             log_alpha: [(init_alpha as f32).ln()],
             alpha_adam: adam(1),
             updates: 0,
             batch: Batch::new(b, obs_dim, act_dim),
             actor_cache: Cache::new(&a_spec, b),
-            q1_cache: Cache::new(&q_spec, b),
-            q2_cache: Cache::new(&q_spec, b),
             head: TanhGaussian::new(act_dim, b),
             next_head: TanhGaussian::new(act_dim, b),
             next_raw: vec![0.0; b * 2 * act_dim],
             q_in: vec![0.0; b * (obs_dim + act_dim)],
-            q1_out: vec![0.0; b],
-            q2_out: vec![0.0; b],
             y: vec![0.0; b],
-            grad_q: vec![0.0; b],
             grad_q_in: vec![0.0; b * (obs_dim + act_dim)],
             grad_action: vec![0.0; b * act_dim],
             grad_log_prob: vec![0.0; b],
             grad_raw: vec![0.0; b * 2 * act_dim],
             actor_grads: vec![0.0; actor.num_params()],
-            q1_grads: vec![0.0; q1.num_params()],
-            q2_grads: vec![0.0; q1.num_params()],
             act_obs: vec![0.0; obs_dim],
             act_raw: vec![0.0; 2 * act_dim],
             act_head: TanhGaussian::new(act_dim, 1),
-            q1_target: q1.clone(),
-            q2_target: q2.clone(),
             actor,
-            q1,
-            q2,
+            critics,
             config,
             obs_dim,
             act_dim,
@@ -336,25 +314,12 @@ impl Sac {
 
     /// The two online critics.
     pub fn critics(&self) -> (&Mlp, &Mlp) {
-        (&self.q1, &self.q2)
+        (&self.critics[0].net, &self.critics[1].net)
     }
 
     /// The run length given at construction.
     pub fn total_steps(&self) -> u64 {
         self.total_steps
-    }
-
-    /// Writes the critic input rows `[o, a]` for observations `obs` and actions `act` in
-    /// [−1, 1] into `q_in`.
-    fn critic_input(obs: &[f32], act: &[f32], obs_dim: usize, act_dim: usize, q_in: &mut [f32]) {
-        for ((row, o), a) in q_in
-            .chunks_exact_mut(obs_dim + act_dim)
-            .zip(obs.chunks_exact(obs_dim))
-            .zip(act.chunks_exact(act_dim))
-        {
-            row[..obs_dim].copy_from_slice(o);
-            row[obs_dim..].copy_from_slice(a);
-        }
     }
 }
 
@@ -366,12 +331,13 @@ impl Agent for Sac {
         Box::new(SacPolicy::new(self.actor.clone(), &self.low, &self.high))
     }
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let [c1, c2] = &self.critics;
         let nets = [
             (&self.actor, Some(&self.actor_adam)),
-            (&self.q1, Some(&self.q1_adam)),
-            (&self.q2, Some(&self.q2_adam)),
-            (&self.q1_target, None),
-            (&self.q2_target, None),
+            (&c1.net, Some(&c1.adam)),
+            (&c2.net, Some(&c2.adam)),
+            (&c1.target, None),
+            (&c2.target, None),
         ];
         let extra = SacExtra {
             log_alpha_bits: self.log_alpha[0].to_bits(),
@@ -383,8 +349,8 @@ impl Agent for Sac {
         };
         persist::save(w, &nets, &extra)
     }
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
-        let (actor_spec, critic_spec) = (self.actor.spec().clone(), self.q1.spec().clone());
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
+        let (actor_spec, critic_spec) = (self.actor.spec().clone(), self.critics[0].net.spec().clone());
         let slots = [
             Slot::trained("actor", &actor_spec),
             Slot::trained("critic 1", &critic_spec),
@@ -392,12 +358,14 @@ impl Agent for Sac {
             Slot::target("target critic 1", &critic_spec),
             Slot::target("target critic 2", &critic_spec),
         ];
-        let ([actor, q1, q2, q1_target, q2_target], extra): (_, SacExtra) = persist::load_fixed(r, &slots)?;
+        let ([actor, q1, q2, q1_target, q2_target], extra): (_, SacExtra) =
+            persist::load_fixed(r, &slots).map_err(AgentError::Load)?;
         (self.actor, self.actor_adam) = actor.trained();
-        (self.q1, self.q1_adam) = q1.trained();
-        (self.q2, self.q2_adam) = q2.trained();
-        self.q1_target = q1_target.net;
-        self.q2_target = q2_target.net;
+        let [c1, c2] = &mut self.critics;
+        (c1.net, c1.adam) = q1.trained();
+        (c2.net, c2.adam) = q2.trained();
+        c1.target = q1_target.net;
+        c2.target = q2_target.net;
         self.log_alpha = [f32::from_bits(extra.log_alpha_bits)];
         self.alpha_adam = Adam::from_state(
             *self.alpha_adam.config(),
@@ -457,67 +425,59 @@ impl OffPolicyAgent for Sac {
         // 4. Soft Q targets from the target critics, with ã′ ~ π(·|o′) from the current actor.
         self.actor.predict(&self.batch.next_obs, b, &mut self.next_raw);
         let (next_a, next_logp) = self.next_head.sample(&self.next_raw, b, &mut self.rng);
-        Self::critic_input(&self.batch.next_obs, next_a, od, ad, &mut self.q_in);
-        self.q1_target.predict(&self.q_in, b, &mut self.q1_out);
-        self.q2_target.predict(&self.q_in, b, &mut self.q2_out);
+        critic_input(&mut self.q_in, &self.batch.next_obs, next_a, od, ad);
+        for c in self.critics.iter_mut() {
+            c.target.predict(&self.q_in, b, &mut c.q);
+        }
+        let [c1, c2] = &self.critics;
         #[allow(clippy::needless_range_loop)]
         for i in 0..b {
-            let soft_v = self.q1_out[i].min(self.q2_out[i]) - alpha * next_logp[i];
+            let soft_v = c1.q[i].min(c2.q[i]) - alpha * next_logp[i];
             self.y[i] = self.batch.rewards[i] + gamma * (1.0 - self.batch.terminated[i]) * soft_v;
         }
 
         // 5. Critic step: J_Q = ½ Σ_j mse(Q_j(o, a), y).
-        Self::critic_input(&self.batch.obs, &self.batch.actions, od, ad, &mut self.q_in);
+        critic_input(&mut self.q_in, &self.batch.obs, &self.batch.actions, od, ad);
         let mut critic_loss = 0.0f64;
-        let (mut mean_q, mut mean_q2) = (0.0f64, 0.0f64);
+        let mut batch_means = [0.0f64; 2];
         let mut grad_norm = 0.0f64;
-        for (j, (net, cache, adam, grads)) in [
-            (&mut self.q1, &mut self.q1_cache, &mut self.q1_adam, &mut self.q1_grads),
-            (&mut self.q2, &mut self.q2_cache, &mut self.q2_adam, &mut self.q2_grads),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let q = net.forward(&self.q_in, b, cache);
-            let batch_mean = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
-            if j == 0 {
-                mean_q = batch_mean;
-            } else {
-                mean_q2 = batch_mean;
-            }
-            critic_loss += 0.5 * mse(q, &self.y, None, &mut self.grad_q) as f64;
-            self.grad_q.iter_mut().for_each(|g| *g *= 0.5);
-            grads.fill(0.0);
-            net.backward(cache, &self.grad_q, grads, None);
+        for (c, batch_mean) in self.critics.iter_mut().zip(&mut batch_means) {
+            let q = c.net.forward(&self.q_in, b, &mut c.cache);
+            *batch_mean = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+            critic_loss += 0.5 * mse(q, &self.y, None, &mut c.grad_q) as f64;
+            c.grad_q.iter_mut().for_each(|g| *g *= 0.5);
+            c.grads.fill(0.0);
+            c.net.backward(&mut c.cache, &c.grad_q, &mut c.grads, None);
             // The norm only, for the log (SAC clips nothing).
-            grad_norm += (clip_grad_norm(grads, f32::INFINITY) as f64).powi(2);
-            adam.step(net.params_mut(), grads);
+            grad_norm += (clip_grad_norm(&mut c.grads, f32::INFINITY) as f64).powi(2);
+            c.adam.step(c.net.params_mut(), &c.grads);
         }
+        let [mean_q, mean_q2] = batch_means;
 
         // 6. Policy step: J_π = mean(α log π(ã|o) − min_j Q_j(o, ã)) with the updated critics.
         //    dJ/dQ_j is −1/B on the row's smaller critic (the first on ties, like torch.min);
         //    dJ/dã sums what flows back through both critics' inputs; dJ/dlog π = α/B.
-        Self::critic_input(&self.batch.obs, self.head.actions(), od, ad, &mut self.q_in);
-        self.q1.forward(&self.q_in, b, &mut self.q1_cache);
-        self.q2.forward(&self.q_in, b, &mut self.q2_cache);
+        critic_input(&mut self.q_in, &self.batch.obs, self.head.actions(), od, ad);
+        for c in self.critics.iter_mut() {
+            c.net.forward(&self.q_in, b, &mut c.cache);
+        }
         let inv_b = 1.0 / b as f32;
         let mut actor_loss = 0.0f64;
         {
-            let (q1, q2) = (self.q1_cache.output(), self.q2_cache.output());
+            let [c1, c2] = &mut self.critics;
+            let (q1, q2) = (c1.cache.output(), c2.cache.output());
             for i in 0..b {
                 let min_q = q1[i].min(q2[i]);
                 actor_loss += (alpha * self.head.log_probs()[i] - min_q) as f64;
-                self.q1_out[i] = if q1[i] <= q2[i] { -inv_b } else { 0.0 };
-                self.q2_out[i] = if q1[i] <= q2[i] { 0.0 } else { -inv_b };
+                c1.grad_q[i] = if q1[i] <= q2[i] { -inv_b } else { 0.0 };
+                c2.grad_q[i] = if q1[i] <= q2[i] { 0.0 } else { -inv_b };
             }
         }
         actor_loss /= b as f64;
         self.grad_action.fill(0.0);
-        for (net, cache, grad_out) in
-            [(&self.q1, &mut self.q1_cache, &self.q1_out), (&self.q2, &mut self.q2_cache, &self.q2_out)]
-        {
+        for c in self.critics.iter_mut() {
             // Only dJ/dã: the critics' parameters are not trained by the policy step.
-            net.backward_input(cache, grad_out, &mut self.grad_q_in);
+            c.net.backward_input(&mut c.cache, &c.grad_q, &mut self.grad_q_in);
             for (ga, row) in self.grad_action.chunks_exact_mut(ad).zip(self.grad_q_in.chunks_exact(od + ad)) {
                 for (g, r) in ga.iter_mut().zip(&row[od..]) {
                     *g += r;
@@ -534,8 +494,9 @@ impl OffPolicyAgent for Sac {
         self.updates += 1;
         if self.updates % self.config.target_update_interval == 0 {
             let tau = self.config.tau as f32;
-            polyak_update(self.q1_target.params_mut(), self.q1.params(), tau);
-            polyak_update(self.q2_target.params_mut(), self.q2.params(), tau);
+            for c in self.critics.iter_mut() {
+                polyak_update(c.target.params_mut(), c.net.params(), tau);
+            }
         }
         UpdateStats {
             loss: critic_loss,

@@ -53,9 +53,10 @@
 
 use super::actor_critic::{ActionBox, ActionNoise, DeterministicPolicy};
 use super::config_checks::{network_and_discount, soft_update_rate};
+use super::critic::{critic_input, write_actions, write_observations, Critic};
 use super::dqn::QLoss;
 use super::persist::{self, Slot};
-use super::{Agent, OffPolicyAgent, UpdateStats};
+use super::{Agent, AgentError, OffPolicyAgent, UpdateStats};
 use crate::nn::{
     clip_grad_norm, huber, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
 };
@@ -229,36 +230,40 @@ impl Default for Td3Config {
 
 impl Td3Config {
     /// Checks the hyperparameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), AgentError> {
         self.validate_in("td3")
     }
 
     /// [`Td3Config::validate`] naming the config section `section` in messages.
-    pub(crate) fn validate_in(&self, section: &str) -> Result<(), String> {
+    pub(crate) fn validate_in(&self, section: &str) -> Result<(), AgentError> {
         network_and_discount(section, &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
         soft_update_rate(section, self.tau)?;
         if self.policy_delay == 0 {
             return Err(format!(
                 "{section}.policy_delay must be at least 1 (1 updates the actor every step)"
-            ));
+            )
+            .into());
         }
         if !(self.target_policy_noise.is_finite() && self.target_policy_noise >= 0.0) {
             return Err(format!(
                 "{section}.target_policy_noise = {} must be a finite number ≥ 0 (0 turns smoothing off)",
                 self.target_policy_noise
-            ));
+            )
+            .into());
         }
         if !(self.target_noise_clip.is_finite() && self.target_noise_clip >= 0.0) {
             return Err(format!(
                 "{section}.target_noise_clip = {} must be a finite number ≥ 0",
                 self.target_noise_clip
-            ));
+            )
+            .into());
         }
         if let Some(lr) = self.actor_learning_rate {
             if !(lr > 0.0 && lr.is_finite()) {
                 return Err(format!(
                     "{section}.actor_learning_rate = {lr} must be > 0 (leave it out to use learning_rate)"
-                ));
+                )
+                .into());
             }
         }
         for (name, v) in [
@@ -268,20 +273,22 @@ impl Td3Config {
             ("priority_floor", self.priority_floor),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{section}.{name} = {v} must be a finite number ≥ 0 (0 turns it off)"));
+                return Err(
+                    format!("{section}.{name} = {v} must be a finite number ≥ 0 (0 turns it off)").into()
+                );
             }
         }
         if self.critic_batch == CriticBatch::HalfUniform && self.batch_size < 2 {
             return Err(format!(
                 "{section}.critic_batch = \"half_uniform\" needs batch_size ≥ 2 (one row of each kind), not {}",
                 self.batch_size
-            ));
+            ).into());
         }
         if self.n_critics == 0 {
-            return Err(format!("{section}.n_critics must be at least 1 (TD3 uses 2)"));
+            return Err(format!("{section}.n_critics must be at least 1 (TD3 uses 2)").into());
         }
         if self.max_grad_norm.is_some_and(|m| m.is_nan() || m <= 0.0) {
-            return Err(format!("{section}.max_grad_norm must be > 0 (leave it out for no clipping)"));
+            return Err(format!("{section}.max_grad_norm must be > 0 (leave it out for no clipping)").into());
         }
         self.action_noise.validate(section)
     }
@@ -298,19 +305,6 @@ fn copy_rows(from: &Batch, to: &mut Batch, at: usize, o: usize, d: usize) {
     to.terminated[at..at + n].copy_from_slice(&from.terminated);
     to.weights[at..at + n].copy_from_slice(&from.weights);
     to.indices[at..at + n].copy_from_slice(&from.indices);
-}
-
-/// One critic Q_j with its target, optimizer and buffers.
-struct Critic {
-    net: Mlp,
-    target: Mlp,
-    adam: Adam,
-    cache: Cache,
-    grads: Vec<f32>,
-    /// Q_j(s, a) of the batch.
-    q: Vec<f32>,
-    /// dL_j/dQ_j.
-    grad_q: Vec<f32>,
 }
 
 /// The small state saved besides networks and optimizers; floats as bits, so that they
@@ -378,7 +372,7 @@ impl Td3 {
         action_high: &[f64],
         total_steps: u64,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AgentError> {
         Self::build("td3", "td3", config, obs_dim, action_low, action_high, total_steps, seed)
     }
 
@@ -393,7 +387,7 @@ impl Td3 {
         action_high: &[f64],
         _total_steps: u64,
         seed: u64,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AgentError> {
         config.validate_in(section)?;
         if obs_dim == 0 {
             return Err("the observation needs at least one value".into());
@@ -425,20 +419,8 @@ impl Td3 {
             AdamConfig { lr: config.actor_learning_rate.unwrap_or(config.learning_rate) as f32, ..adam };
         let b = config.batch_size;
         let actor = Mlp::new(actor_spec.clone(), &mut rng);
-        let critics: Vec<Critic> = (0..config.n_critics)
-            .map(|_| {
-                let net = Mlp::new(critic_spec.clone(), &mut rng);
-                Critic {
-                    target: net.clone(),
-                    adam: Adam::new(net.num_params(), adam),
-                    cache: Cache::new(&critic_spec, b),
-                    grads: vec![0.0; net.num_params()],
-                    q: vec![0.0; b],
-                    grad_q: vec![0.0; b],
-                    net,
-                }
-            })
-            .collect();
+        let critics: Vec<Critic> =
+            (0..config.n_critics).map(|_| Critic::new(&critic_spec, adam, b, &mut rng)).collect();
         let sa_dim = obs_dim + act_dim;
         let half = config.critic_batch == CriticBatch::HalfUniform;
         Ok(Self {
@@ -570,11 +552,7 @@ impl Td3 {
                 *a = (*a + (sigma * e).clamp(-c, c)).clamp(-1.0, 1.0);
             }
         }
-        for i in 0..b {
-            let row = &mut self.next_sa[i * (o + d)..(i + 1) * (o + d)];
-            row[..o].copy_from_slice(&self.batch.next_obs[i * o..(i + 1) * o]);
-            row[o..].copy_from_slice(&self.next_act[i * d..(i + 1) * d]);
-        }
+        critic_input(&mut self.next_sa, &self.batch.next_obs, &self.next_act, o, d);
         // 3. Clipped double-Q target (line 23): y = r + γ (1 − d) min_j Q′_j(s′, ã).
         for (j, critic) in self.critics.iter().enumerate() {
             let out = if j == 0 { &mut self.target_q } else { &mut self.target_q_j };
@@ -617,13 +595,12 @@ impl Td3 {
                 copy_rows(&self.half_uniform, &mut self.batch, p, o, d);
             }
         }
-        for i in 0..b {
-            let row = &mut self.sa[i * (o + d)..(i + 1) * (o + d)];
-            row[..o].copy_from_slice(&self.batch.obs[i * o..(i + 1) * o]);
-            for k in 0..d {
-                row[o + k] = self.bounds.scale(k, self.batch.actions[i * d + k]);
+        for row in self.batch.actions.chunks_exact_mut(d) {
+            for (k, a) in row.iter_mut().enumerate() {
+                *a = self.bounds.scale(k, *a);
             }
         }
+        critic_input(&mut self.sa, &self.batch.obs, &self.batch.actions, o, d);
 
         // 2–3. Smoothed target actions and clipped double-Q targets (lines 19–23).
         self.compute_targets();
@@ -686,17 +663,12 @@ impl Td3 {
             // batch of the actor's own can take its place.
             if self.config.actor_batch == ActorBatch::Uniform {
                 replay.sample_uniform(rng, &mut self.batch);
-                for i in 0..b {
-                    self.sa[i * (o + d)..i * (o + d) + o]
-                        .copy_from_slice(&self.batch.obs[i * o..(i + 1) * o]);
-                }
+                write_observations(&mut self.sa, &self.batch.obs, o, d);
             }
             // μ(s) into the action columns of the critic input (the stored actions are no
             // longer needed), then J = −(1/N) Σ Q_1(s, μ(s)).
             let mu = self.actor.forward(&self.batch.obs, b, &mut self.actor_cache);
-            for i in 0..b {
-                self.sa[i * (o + d) + o..(i + 1) * (o + d)].copy_from_slice(&mu[i * d..(i + 1) * d]);
-            }
+            write_actions(&mut self.sa, mu, o, d);
             let critic = &mut self.critics[0];
             let q = critic.net.forward(&self.sa, b, &mut critic.cache);
             self.last_actor_loss = -q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
@@ -763,7 +735,7 @@ impl Td3 {
         persist::save(w, &nets, &state)
     }
 
-    fn load_state(&mut self, r: &mut dyn Read) -> Result<(), String> {
+    fn load_state(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
         let actor_spec = self.actor.spec().clone();
         let critic_spec = self.critics[0].net.spec().clone();
         let mut slots = vec![Slot::trained("actor", &actor_spec), Slot::target("target actor", &actor_spec)];
@@ -771,13 +743,13 @@ impl Td3 {
             slots.push(Slot::trained(format!("critic {j}"), &critic_spec));
             slots.push(Slot::target(format!("target critic {j}"), &critic_spec));
         }
-        let (nets, state): (_, SavedState) = persist::load(r, &slots)?;
+        let (nets, state): (_, SavedState) = persist::load(r, &slots).map_err(AgentError::Load)?;
         if state.noise_bits.len() != self.noise_state.len() {
-            return Err(format!(
+            return Err(AgentError::Load(format!(
                 "agent state: the saved noise has {} coordinates, the action has {}",
                 state.noise_bits.len(),
                 self.noise_state.len()
-            ));
+            )));
         }
         let mut nets = nets.into_iter();
         let mut next = || nets.next().expect("load reads one network per slot");
@@ -817,7 +789,7 @@ impl Agent for Td3 {
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         self.save_state(w)
     }
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), String> {
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
         self.load_state(r)
     }
 }

@@ -18,12 +18,14 @@
 pub mod gym;
 pub mod registry;
 pub mod robot;
+mod running_mean_std;
 pub mod space;
 pub mod task;
 pub mod vec;
 pub mod wrappers;
 
 pub use registry::{make, make_with_config, registered, EnvSpec};
+pub use running_mean_std::RunningMeanStd;
 pub use space::{Action, Space};
 pub use task::{PlantEnv, Task};
 pub use vec::VecEnv;

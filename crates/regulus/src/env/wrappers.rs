@@ -2,8 +2,7 @@
 //! Gymnasium's wrappers do. Each owns the env it wraps (`Box<dyn Env>`) and passes through
 //! everything it does not change.
 
-use super::{Action, Env, EnvError, Info, ResetOptions, Space, Step, Task};
-use crate::nn::RunningMeanStd;
+use super::{Action, Env, EnvError, Info, ResetOptions, RunningMeanStd, Space, Step, Task};
 use crate::plant::Plant;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};

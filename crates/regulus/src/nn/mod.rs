@@ -51,7 +51,6 @@ mod loss;
 mod matmul;
 mod mlp;
 mod norm;
-mod running_mean_std;
 mod serialize;
 mod update;
 
@@ -64,6 +63,5 @@ pub use heads::{
 pub use init::orthogonal_init;
 pub use loss::{huber, mse};
 pub use mlp::{Activation, Cache, LayerInfo, Mlp, MlpSpec};
-pub use running_mean_std::RunningMeanStd;
 pub use serialize::{load, load_from, save, save_to, FORMAT_VERSION, MAGIC};
 pub use update::{clip_grad_norm, clip_grad_norm_many, polyak_update};

@@ -160,8 +160,8 @@ pub fn run(mdp: &Mdp, config: &DpVsDqnConfig) -> Result<DpVsDqn, StudyError> {
     let dqn_config = DqnConfig { gamma: mdp.gamma(), ..config.dqn.clone() };
     // The ε schedule runs over an estimate of the run's steps: episodes × the optimal length.
     let total_steps = (config.episodes * optimal_path.len().max(2)) as u64;
-    let mut agent =
-        Dqn::new(dqn_config.clone(), n, n_actions, total_steps, config.seed).map_err(StudyError::Config)?;
+    let mut agent = Dqn::new(dqn_config.clone(), n, n_actions, total_steps, config.seed)
+        .map_err(|e| StudyError::Config(e.to_string()))?;
     let mut replay =
         UniformReplay::new(config.buffer_size.max(1), n, 1).map_err(|e| StudyError::Config(e.to_string()))?;
     let mut rng = Pcg64Mcg::seed_from_u64(config.seed);

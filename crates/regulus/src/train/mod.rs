@@ -120,6 +120,14 @@ pub enum TrainError {
     },
 }
 
+impl From<crate::agent::AgentError> for TrainError {
+    /// An agent that cannot be built is a config error (restoring one is a checkpoint error,
+    /// which the checkpoint reader names with its file).
+    fn from(e: crate::agent::AgentError) -> Self {
+        TrainError::Config(e.to_string())
+    }
+}
+
 /// Wraps an I/O error with what was being done.
 pub(crate) fn io_err(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> TrainError {
     let context = context.into();

@@ -99,7 +99,7 @@ impl AgentConfig {
             Self::Sac(c) => c.validate(),
             Self::Ppo(c) => c.validate(),
         }
-        .map_err(TrainError::Config)
+        .map_err(TrainError::from)
     }
 
     /// The discount γ of the agent's returns.
@@ -301,29 +301,23 @@ impl TrainConfig {
                 let Space::Discrete { n } = env.action_space() else {
                     return Err(TrainError::Config("DQN needs a discrete action space".into()));
                 };
-                off(Box::new(Dqn::new(cfg.clone(), obs_dim, *n, steps, seed).map_err(TrainError::Config)?))
+                off(Box::new(Dqn::new(cfg.clone(), obs_dim, *n, steps, seed)?))
             }
             AgentConfig::Ddpg(cfg) | AgentConfig::DdpgPer(cfg) => {
                 let (low, high) = continuous_bounds(env, name)?;
-                off(Box::new(
-                    Ddpg::new(cfg.clone(), obs_dim, &low, &high, steps, seed).map_err(TrainError::Config)?,
-                ))
+                off(Box::new(Ddpg::new(cfg.clone(), obs_dim, &low, &high, steps, seed)?))
             }
             AgentConfig::Td3(cfg) => {
                 let (low, high) = continuous_bounds(env, name)?;
-                off(Box::new(
-                    Td3::new(cfg.clone(), obs_dim, &low, &high, steps, seed).map_err(TrainError::Config)?,
-                ))
+                off(Box::new(Td3::new(cfg.clone(), obs_dim, &low, &high, steps, seed)?))
             }
             AgentConfig::Sac(cfg) => {
                 let (low, high) = continuous_bounds(env, name)?;
-                off(Box::new(
-                    Sac::new(cfg.clone(), obs_dim, &low, &high, steps, seed).map_err(TrainError::Config)?,
-                ))
+                off(Box::new(Sac::new(cfg.clone(), obs_dim, &low, &high, steps, seed)?))
             }
             AgentConfig::Ppo(cfg) => {
                 let (low, high) = continuous_bounds(env, name)?;
-                let ppo = Ppo::new(cfg.clone(), obs_dim, &low, &high, seed).map_err(TrainError::Config)?;
+                let ppo = Ppo::new(cfg.clone(), obs_dim, &low, &high, seed)?;
                 Ok(Learner::OnPolicy(Box::new(ppo)))
             }
         }

@@ -1,6 +1,7 @@
 //! Running mean and variance of a stream of vectors (Chan et al.'s parallel update, as
 //! SB3's and Gymnasium's `RunningMeanStd`): the statistics that observation normalization
-//! divides by, shared by the `NormalizeObservation` wrapper and PPO.
+//! divides by, shared by the `NormalizeObservation` wrapper and PPO (which normalizes inside the
+//! agent, as SB3's `VecNormalize` does, so that the statistics travel with its checkpoint).
 
 /// Running mean and variance per coordinate, starting from mean 0, variance 1 and the
 /// pseudo-count 1e-4 (SB3's and Gymnasium's start).
