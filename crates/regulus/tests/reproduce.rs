@@ -220,3 +220,29 @@ fn studies_run_one_at_a_time_add_up_to_one_report() {
     assert_eq!(runs.len(), 3 * 2, "{runs:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn an_interrupted_reproduction_is_resumed_only_at_its_own_scale() {
+    // A reproduction whose training fails (here: a preset that does not parse) stops before
+    // its report, but its scale and seeds are on record: resuming it at other settings is
+    // refused, and at its own settings it goes on.
+    let dir = scratch("interrupted");
+    let broken = |env: &str, agent: &str| {
+        if agent == "ddpg" {
+            Some("this is not TOML".to_string())
+        } else {
+            presets(env, agent)
+        }
+    };
+    let opts = options(1, false, &[Study::Stability]);
+    assert!(reproduce(&opts, &broken, &dir, &|_| {}).is_err());
+    assert!(!dir.join("REPORT.md").exists());
+    let manifest = read(&dir.join("reproduce.json"));
+    assert!(manifest.contains("\"tiny\"") && manifest.contains("\"studies\": []"), "{manifest}");
+    let other_seed = ReproduceOptions { first_seed: 9, ..options(1, true, &[Study::Stability]) };
+    let err = run(&dir, &other_seed).unwrap_err();
+    assert!(err.contains("--seed 0"), "{err}");
+    let done = run(&dir, &options(1, true, &[Study::Stability])).expect("resumed at its own settings");
+    assert_eq!(done.studies, vec![Study::Stability]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -142,7 +142,7 @@ impl ActionBox {
         for (i, (l, h)) in low.iter().zip(high).enumerate() {
             if !(l.is_finite() && h.is_finite() && l < h) {
                 return Err(format!(
-                    "action coordinate {i} has bounds [{l}, {h}]; a deterministic actor needs finite bounds with low < high"
+                    "action coordinate {i} has bounds [{l}, {h}]; a continuous-action agent needs finite bounds with low < high"
                 ).into());
             }
         }

@@ -29,9 +29,9 @@
 //! does (`normalize_observations`, off by default): `clip((o − μ) / √(σ² + 1e-8), ±10)`, the
 //! statistics updated with every observation the rollouts see and frozen in evaluation.
 
+use super::actor_critic::ActionBox;
 use super::config_checks::network_and_discount;
 use super::persist::{self, Slot};
-use super::sac::{check_action_box, unscale};
 use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
 use crate::env::{EnvError, RunningMeanStd};
 use crate::nn::{
@@ -216,8 +216,7 @@ pub struct Ppo {
     config: PpoConfig,
     obs_dim: usize,
     act_dim: usize,
-    low: Vec<f32>,
-    high: Vec<f32>,
+    bounds: ActionBox,
     actor: Mlp,
     critic: Mlp,
     log_std: Vec<f32>,
@@ -262,8 +261,8 @@ impl Ppo {
         if obs_dim == 0 {
             return Err("PPO needs at least one observation value".into());
         }
-        let (low, high) = check_action_box(action_low, action_high)?;
-        let act_dim = low.len();
+        let bounds = ActionBox::new(action_low, action_high)?;
+        let act_dim = bounds.dim();
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let spec = |output| MlpSpec {
             input: obs_dim,
@@ -321,8 +320,7 @@ impl Ppo {
             config,
             obs_dim,
             act_dim,
-            low,
-            high,
+            bounds,
             rng,
         })
     }
@@ -373,7 +371,7 @@ impl Ppo {
         self.actor.predict(&self.act_obs, 1, mean);
         diag_gaussian_sample(mean, &self.log_std, &mut self.rng, &mut self.act_sample);
         for (i, out) in action.iter_mut().enumerate() {
-            *out = unscale(self.act_sample[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
+            *out = self.bounds.unscale(i, self.act_sample[i].clamp(-1.0, 1.0) as f64);
         }
     }
 
@@ -499,8 +497,7 @@ impl Ppo {
         PpoPolicy {
             actor: self.actor.clone(),
             obs_rms: self.obs_rms.clone(),
-            low: self.low.clone(),
-            high: self.high.clone(),
+            bounds: self.bounds.clone(),
             obs: vec![0.0; self.obs_dim],
             mean: vec![0.0; self.act_dim],
         }
@@ -636,7 +633,7 @@ impl OnPolicyAgent for Ppo {
         let d = self.act_dim;
         for (a, o) in actions.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
             for i in 0..d {
-                o[i] = unscale(a[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
+                o[i] = self.bounds.unscale(i, a[i].clamp(-1.0, 1.0) as f64);
             }
         }
     }
@@ -664,8 +661,7 @@ struct PpoExtra {
 pub struct PpoPolicy {
     actor: Mlp,
     obs_rms: Option<RunningMeanStd>,
-    low: Vec<f32>,
-    high: Vec<f32>,
+    bounds: ActionBox,
     obs: Vec<f32>,
     mean: Vec<f32>,
 }
@@ -685,7 +681,7 @@ impl Policy for PpoPolicy {
         prepare_obs(self.obs_rms.as_ref(), obs, &mut self.obs);
         self.actor.predict(&self.obs, 1, &mut self.mean);
         for (i, out) in action.iter_mut().enumerate() {
-            *out = unscale(self.mean[i].clamp(-1.0, 1.0), self.low[i], self.high[i]);
+            *out = self.bounds.unscale(i, self.mean[i].clamp(-1.0, 1.0) as f64);
         }
         Ok(())
     }

@@ -23,6 +23,7 @@
 //! env-unit actions (what the loop steps the env with); the critics see them mapped back to
 //! [−1, 1] (SB3 stores the scaled action instead — the same numbers).
 
+use super::actor_critic::ActionBox;
 use super::config_checks::{network_and_discount, soft_update_rate};
 use super::critic::{critic_input, Critic};
 use super::persist::{self, Slot};
@@ -144,38 +145,13 @@ impl SacConfig {
     }
 }
 
-/// Checks an action box and returns it as `(low, high)` in f32.
-pub(crate) fn check_action_box(low: &[f64], high: &[f64]) -> Result<(Vec<f32>, Vec<f32>), String> {
-    if low.is_empty() || low.len() != high.len() {
-        return Err(format!(
-            "the action box needs as many lower as upper bounds, and at least one (got {} and {})",
-            low.len(),
-            high.len()
-        ));
-    }
-    for (i, (l, h)) in low.iter().zip(high).enumerate() {
-        if !(l.is_finite() && h.is_finite() && l < h) {
-            return Err(format!(
-                "action coordinate {i} has bounds [{l}, {h}]; a continuous-action agent needs finite bounds with low < high"
-            ));
-        }
-    }
-    Ok((low.iter().map(|&v| v as f32).collect(), high.iter().map(|&v| v as f32).collect()))
-}
-
-/// Maps `a` in [−1, 1] to the box: `low + (a + 1)/2 · (high − low)`.
-pub(crate) fn unscale(a: f32, low: f32, high: f32) -> f64 {
-    low as f64 + 0.5 * (a as f64 + 1.0) * (high as f64 - low as f64)
-}
-
 /// A SAC agent for `obs_dim` observations and a continuous action box.
 pub struct Sac {
     config: SacConfig,
     obs_dim: usize,
     act_dim: usize,
     total_steps: u64,
-    low: Vec<f32>,
-    high: Vec<f32>,
+    bounds: ActionBox,
     target_entropy: f32,
     actor: Mlp,
     /// Q_1 and Q_2 with their targets.
@@ -243,8 +219,8 @@ impl Sac {
         if obs_dim == 0 {
             return Err("SAC needs at least one observation value".into());
         }
-        let (low, high) = check_action_box(action_low, action_high)?;
-        let act_dim = low.len();
+        let bounds = ActionBox::new(action_low, action_high)?;
+        let act_dim = bounds.dim();
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let a_spec = actor_spec(obs_dim, act_dim, &config.hidden);
         let q_spec = critic_spec(obs_dim, act_dim, &config.hidden);
@@ -283,8 +259,7 @@ impl Sac {
             obs_dim,
             act_dim,
             total_steps,
-            low,
-            high,
+            bounds,
             rng,
         })
     }
@@ -328,7 +303,7 @@ impl Agent for Sac {
         "sac"
     }
     fn policy(&self) -> Box<dyn Policy> {
-        Box::new(SacPolicy::new(self.actor.clone(), &self.low, &self.high))
+        Box::new(SacPolicy::new(self.actor.clone(), self.bounds.clone()))
     }
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         let [c1, c2] = &self.critics;
@@ -386,7 +361,7 @@ impl OffPolicyAgent for Sac {
         self.actor.predict(&self.act_obs, 1, &mut self.act_raw);
         let (a, _) = self.act_head.sample(&self.act_raw, 1, &mut self.rng);
         for (i, out) in action.iter_mut().enumerate() {
-            *out = unscale(a[i], self.low[i], self.high[i]);
+            *out = self.bounds.unscale(i, a[i] as f64);
         }
     }
     fn update(&mut self, replay: &mut dyn ReplayBuffer, rng: &mut Pcg64Mcg) -> UpdateStats {
@@ -397,8 +372,7 @@ impl OffPolicyAgent for Sac {
         replay.sample(rng, &mut self.batch);
         for row in self.batch.actions.chunks_exact_mut(ad) {
             for (i, a) in row.iter_mut().enumerate() {
-                let (l, h) = (self.low[i], self.high[i]);
-                *a = 2.0 * (*a - l) / (h - l) - 1.0;
+                *a = self.bounds.scale(i, *a);
             }
         }
 
@@ -532,23 +506,21 @@ struct SacExtra {
 #[derive(Clone)]
 pub struct SacPolicy {
     actor: Mlp,
-    low: Vec<f32>,
-    high: Vec<f32>,
+    bounds: ActionBox,
     obs: Vec<f32>,
     raw: Vec<f32>,
     action: Vec<f32>,
 }
 
 impl SacPolicy {
-    /// The deterministic policy of `actor` for the action box `[low, high]`.
-    pub fn new(actor: Mlp, low: &[f32], high: &[f32]) -> Self {
-        let d = low.len();
+    /// The deterministic policy of `actor` for the action box `bounds`.
+    pub fn new(actor: Mlp, bounds: ActionBox) -> Self {
+        let d = bounds.dim();
         Self {
             obs: vec![0.0; actor.spec().input],
             raw: vec![0.0; 2 * d],
             action: vec![0.0; d],
-            low: low.to_vec(),
-            high: high.to_vec(),
+            bounds,
             actor,
         }
     }
@@ -570,9 +542,9 @@ impl Policy for SacPolicy {
             *d = *s as f32;
         }
         self.actor.predict(&self.obs, 1, &mut self.raw);
-        TanhGaussian::mean_action(&self.raw, 1, self.low.len(), &mut self.action);
+        TanhGaussian::mean_action(&self.raw, 1, self.bounds.dim(), &mut self.action);
         for (i, out) in action.iter_mut().enumerate() {
-            *out = unscale(self.action[i], self.low[i], self.high[i]);
+            *out = self.bounds.unscale(i, self.action[i] as f64);
         }
         Ok(())
     }

@@ -108,6 +108,20 @@ pub struct Manifest {
 
 const MANIFEST: &str = "reproduce.json";
 
+/// Records this directory's scale and seeds and the studies its report holds.
+fn write_manifest(options: &ReproduceOptions, out: &Path, studies: &[Study]) -> Result<(), StudyError> {
+    let manifest = Manifest {
+        scale: options.budget.name.clone(),
+        first_seed: options.first_seed,
+        seeds: options.budget.seeds,
+        studies: studies.iter().map(|s| s.name().to_string()).collect(),
+    };
+    std::fs::create_dir_all(out)
+        .map_err(|e| StudyError::Io { context: format!("creating {}", out.display()), source: e })?;
+    let json = serde_json::to_string_pretty(&manifest).expect("the manifest serializes");
+    Ok(write_file(&out.join(MANIFEST), json.as_bytes())?)
+}
+
 fn read_manifest(out: &Path) -> Result<Option<Manifest>, StudyError> {
     let path = out.join(MANIFEST);
     let text = match std::fs::read_to_string(&path) {
@@ -197,6 +211,9 @@ pub fn reproduce(
         return Err(StudyError::Config("a reproduction needs at least one seed".into()));
     }
     let earlier = check_directory(options, out)?;
+    // The scale and seeds are on record before the first run trains, so that a reproduction
+    // interrupted before its report can only be resumed as what it is.
+    write_manifest(options, out, &earlier)?;
     let jobs = jobs(options, presets);
     events(&ReproduceEvent::Planned { jobs: jobs.len() });
     runner::train_jobs(&jobs, presets, out, options.workers, options.resume, &|e| {
@@ -221,14 +238,7 @@ pub fn reproduce(
     write_file(&out.join("REPORT.md"), report::markdown(&results, &findings).as_bytes())?;
     let json = serde_json::to_string_pretty(&summary).expect("the summary serializes");
     write_file(&out.join("summary.json"), json.as_bytes())?;
-    let manifest = Manifest {
-        scale: options.budget.name.clone(),
-        first_seed: options.first_seed,
-        seeds: options.budget.seeds,
-        studies: studies.iter().map(|s| s.name().to_string()).collect(),
-    };
-    let json = serde_json::to_string_pretty(&manifest).expect("the manifest serializes");
-    write_file(&out.join(MANIFEST), json.as_bytes())?;
+    write_manifest(options, out, &studies)?;
     Ok(Reproduction { figures: results.figures(), findings, summary, studies })
 }
 
