@@ -22,6 +22,18 @@ pub trait Policy: Send {
     fn reset(&mut self, _seed: Option<u64>) {}
 }
 
+/// Checks that an observation has the width a policy was built for (a policy loaded for
+/// another env is the usual cause).
+pub fn check_observation(expected: usize, obs: &[f64]) -> Result<(), EnvError> {
+    if obs.len() == expected {
+        return Ok(());
+    }
+    Err(EnvError::InvalidAction(format!(
+        "the policy takes {expected} observation values, the env gives {}",
+        obs.len()
+    )))
+}
+
 /// Interprets an action buffer for `space` as an [`Action`].
 pub fn to_env_action<'a>(space: &Space, action: &'a [f64]) -> Action<'a> {
     match space {

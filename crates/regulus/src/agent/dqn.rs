@@ -23,7 +23,7 @@ use crate::nn::{
     clip_grad_norm, dueling_backward, dueling_forward, huber, mse, polyak_update, Activation, Adam,
     AdamConfig, Cache, Mlp, MlpSpec,
 };
-use crate::policy::Policy;
+use crate::policy::{check_observation, Policy};
 use crate::replay::{Batch, ReplayBuffer};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -419,13 +419,7 @@ impl Policy for DqnPolicy {
         "DQN".into()
     }
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        if obs.len() != self.obs.len() {
-            return Err(EnvError::InvalidAction(format!(
-                "the policy takes {} observation values, the env gives {}",
-                self.obs.len(),
-                obs.len()
-            )));
-        }
+        check_observation(self.obs.len(), obs)?;
         action[0] = argmax(self.q_values(obs)) as f64;
         Ok(())
     }

@@ -38,7 +38,7 @@ use crate::nn::{
     clip_grad_norm_many, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
     diag_gaussian_sample, mse, orthogonal_init, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
 };
-use crate::policy::Policy;
+use crate::policy::{check_observation, Policy};
 use crate::replay::RolloutBuffer;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -671,13 +671,7 @@ impl Policy for PpoPolicy {
         "PPO".into()
     }
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        if obs.len() != self.obs.len() {
-            return Err(EnvError::InvalidAction(format!(
-                "the policy takes {} observation values, the env gives {}",
-                self.obs.len(),
-                obs.len()
-            )));
-        }
+        check_observation(self.obs.len(), obs)?;
         prepare_obs(self.obs_rms.as_ref(), obs, &mut self.obs);
         self.actor.predict(&self.obs, 1, &mut self.mean);
         for (i, out) in action.iter_mut().enumerate() {

@@ -32,7 +32,7 @@ use crate::env::EnvError;
 use crate::nn::{
     clip_grad_norm, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec, TanhGaussian,
 };
-use crate::policy::Policy;
+use crate::policy::{check_observation, Policy};
 use crate::replay::{Batch, ReplayBuffer};
 use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
@@ -531,13 +531,7 @@ impl Policy for SacPolicy {
         "SAC".into()
     }
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        if obs.len() != self.obs.len() {
-            return Err(EnvError::InvalidAction(format!(
-                "the policy takes {} observation values, the env gives {}",
-                self.obs.len(),
-                obs.len()
-            )));
-        }
+        check_observation(self.obs.len(), obs)?;
         for (d, s) in self.obs.iter_mut().zip(obs) {
             *d = *s as f32;
         }
