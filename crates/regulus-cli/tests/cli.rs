@@ -298,6 +298,12 @@ fn study_dp_vs_dqn_writes_its_data_and_figure() {
     assert!(std::fs::metadata(dir.join("dp_vs_dqn.png")).unwrap().len() > 1000);
     let o = regulus(&["study", "dp-vs-dq", "--out", dir.to_str().unwrap()]);
     assert!(!o.status.success() && stderr(&o).contains("available: dp-vs-dqn"), "{}", stderr(&o));
+    // No episodes, or more than memory allows, is a clear error, not a panic or an abort.
+    for episodes in ["0", "100000000000000"] {
+        let o = regulus(&["study", "dp-vs-dqn", "--episodes", episodes, "--out", dir.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("give 1 to 10000000"), "{}", stderr(&o));
+    }
 }
 
 #[test]

@@ -24,6 +24,9 @@ use std::fmt::Write as _;
 /// The 16-node layered graph MDP the study ships (in the spirit of thesis Fig. 8), as CSV.
 pub const LAYERED16_CSV: &str = include_str!("../../../../tests/fixtures/mdp/layered16.csv");
 
+/// The most training episodes [`run`] takes.
+pub const MAX_EPISODES: usize = 10_000_000;
+
 /// Settings of the study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -148,6 +151,13 @@ fn walk(mdp: &Mdp, env: &mut MdpEnv, mut choose: impl FnMut(usize) -> usize) -> 
 
 /// Runs the study on `mdp` (deterministic transitions, like a graph MDP, for the path check).
 pub fn run(mdp: &Mdp, config: &DpVsDqnConfig) -> Result<DpVsDqn, StudyError> {
+    // Each episode keeps a row of the learning curves, so the count bounds the memory too.
+    if !(1..=MAX_EPISODES).contains(&config.episodes) {
+        return Err(StudyError::Config(format!(
+            "episodes = {} is out of range: give 1 to {MAX_EPISODES} (each keeps a row of the learning curves)",
+            config.episodes
+        )));
+    }
     let vi = value_iteration(mdp, &ValueIterationConfig::default())?;
     let v_star = vi.solution.values.clone();
     let n = mdp.n_states();

@@ -50,6 +50,10 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
+    if state.step >= config.total_steps || state.stopped {
+        // Nothing to train: the run, and its checkpoint's generator, stay as they are.
+        return Ok(shared::summary(state, false, started));
+    }
     let mut log = shared::open_log(run, state)?;
     let space = env.action_space().clone();
     let mut action = vec![0.0; space.dim()];

@@ -61,6 +61,10 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
+    if state.step >= config.total_steps || state.stopped {
+        // Nothing to train: the run, and its checkpoint's generator, stay as they are.
+        return Ok(shared::summary(state, false, started));
+    }
     let spec = agent.rollout_spec();
     check_shapes(envs, agent, &spec)?;
     let mut log = shared::open_log(run, state)?;

@@ -475,6 +475,8 @@ pub fn resume(
     let mut config = read_config(dir)?;
     if let Some(steps) = total_steps {
         config.loop_config.total_steps = steps;
+        // Checked before anything is written, so a bad request leaves the run as it was.
+        config.validate()?;
     }
     let env = config.make_env()?;
     let mut learner = config.make_learner(env.as_ref())?;
@@ -482,7 +484,15 @@ pub fn resume(
     let off_policy = matches!(learner, Learner::OffPolicy(_));
     let restored = checkpoint::load(&dir.checkpoint(), learner.agent_mut(), off_policy)?;
     let mut state = restored.state;
-    if total_steps.is_some() {
+    if let Some(steps) = total_steps {
+        if steps < state.step {
+            return Err(TrainError::Config(format!(
+                "the run in {} has already taken {} steps, more than --steps {steps}; give at least {} to continue it",
+                dir.path.display(),
+                state.step,
+                state.step
+            )));
+        }
         state.stopped = false;
         write_file(&dir.config(), config.to_toml().as_bytes())?;
     }

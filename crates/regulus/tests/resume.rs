@@ -1,0 +1,62 @@
+//! Resuming runs: a finished run resumed without more steps stays as it is (its checkpoint's
+//! generator included), and a bad `--steps` is refused before anything is written.
+
+use regulus::train::run::{self, TrainConfig};
+use regulus::train::Progress;
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+fn quiet(_: &Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("regulus-resume-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn tiny(agent: &str) -> TrainConfig {
+    let section = match agent {
+        "ppo" => "[ppo]\nhidden = [8]\nn_envs = 2\nn_steps = 64\nbatch_size = 32\nn_epochs = 2\n",
+        _ => "[td3]\nhidden = [8]\nbatch_size = 16\n",
+    };
+    let text = format!(
+        "env = \"Pendulum-v1\"\nagent = \"{agent}\"\nseed = 5\n[loop]\ntotal_steps = 512\nlearning_starts = 100\n\
+         eval_every = 256\neval_episodes = 1\ncheckpoint_every = 200\n{section}"
+    );
+    TrainConfig::from_toml(&text).unwrap()
+}
+
+#[test]
+fn a_finished_run_resumed_without_more_steps_is_left_as_it_is() {
+    for agent in ["td3", "ppo"] {
+        let dir = scratch(agent);
+        run::start(&tiny(agent), &dir, &mut quiet).unwrap();
+        let files = ["checkpoint.bin", "config.toml", "episodes.csv", "updates.csv", "evaluations.csv"];
+        let before: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(dir.join(f)).unwrap()).collect();
+        let summary = run::resume(&dir, None, &mut quiet).unwrap();
+        assert_eq!(summary.steps, 512, "{agent}");
+        let steps = run::resume(&dir, Some(512), &mut quiet).unwrap().steps;
+        assert_eq!(steps, 512, "{agent}");
+        for (f, b) in files.iter().zip(&before) {
+            assert_eq!(&std::fs::read(dir.join(f)).unwrap(), b, "{agent}: {f} changed");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn a_bad_step_count_is_refused_before_anything_is_written() {
+    let dir = scratch("bad-steps");
+    run::start(&tiny("td3"), &dir, &mut quiet).unwrap();
+    let config = std::fs::read(dir.join("config.toml")).unwrap();
+    let err = run::resume(&dir, Some(0), &mut quiet).unwrap_err().to_string();
+    assert!(err.contains("total_steps must be at least 1"), "{err}");
+    let err = run::resume(&dir, Some(300), &mut quiet).unwrap_err().to_string();
+    assert!(err.contains("already taken 512 steps") && err.contains("at least 512"), "{err}");
+    assert_eq!(std::fs::read(dir.join("config.toml")).unwrap(), config, "config.toml was rewritten");
+    // The run still continues as asked.
+    assert_eq!(run::resume(&dir, Some(700), &mut quiet).unwrap().steps, 700);
+    let _ = std::fs::remove_dir_all(&dir);
+}
