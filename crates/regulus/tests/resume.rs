@@ -60,3 +60,39 @@ fn a_bad_step_count_is_refused_before_anything_is_written() {
     assert_eq!(run::resume(&dir, Some(700), &mut quiet).unwrap().steps, 700);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A run of `total` steps straight, and the same run stopped at `split` and resumed to
+/// `total`, must leave the same files.
+fn straight_and_split(agent: &str, env: &str, section: &str, split: u64, total: u64) {
+    let text = format!(
+        "env = \"{env}\"\nagent = \"{agent}\"\nseed = 11\n[loop]\ntotal_steps = {total}\nlearning_starts = 150\n\
+         eval_every = 250\neval_episodes = 1\ncheckpoint_every = 100\nlog_updates_every = 1\n{section}"
+    );
+    let config = TrainConfig::from_toml(&text).unwrap();
+    let (a, b) = (scratch(&format!("{agent}-straight-{split}")), scratch(&format!("{agent}-split-{split}")));
+    run::start(&config, &a, &mut quiet).unwrap();
+    let mut short = config.clone();
+    short.loop_config.total_steps = split;
+    run::start(&short, &b, &mut quiet).unwrap();
+    run::resume(&b, Some(total), &mut quiet).unwrap();
+    for f in ["checkpoint.bin", "episodes.csv", "updates.csv", "evaluations.csv", "warnings.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{agent} on {env}, split at {split}: {f} differs");
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn a_split_run_resumes_to_the_same_files_at_episode_ends_and_mid_episode() {
+    // Pendulum-v1's episodes are 200 steps: 400 ends one, 300 and 450 fall inside one.
+    let td3 = "[td3]\nhidden = [16]\nbatch_size = 16\naction_noise = { kind = \"ornstein_uhlenbeck\", sigma = 0.3 }\n";
+    for split in [400, 300, 450] {
+        straight_and_split("td3", "Pendulum-v1", td3, split, 700);
+    }
+    // CartPole-v1's episodes end where the pole falls, so these splits land at random points.
+    let dqn = "[dqn]\nhidden = [16]\nbatch_size = 16\n";
+    for split in [333, 517] {
+        straight_and_split("dqn", "CartPole-v1", dqn, split, 800);
+    }
+}

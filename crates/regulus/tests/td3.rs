@@ -959,10 +959,11 @@ fn ornstein_uhlenbeck_noise_restarts_at_every_episode() {
     let mut state = LoopState::new(3);
     train(&lc, env.as_mut(), eval_env.as_mut(), &mut spy, replay.as_mut(), &mut state, None, &mut quiet)
         .unwrap();
-    // Once before the first episode, then after each of the five 200-step episodes.
+    // Once before the first episode, then after each of the first four 200-step episodes; the
+    // fifth ends the run, which leaves the next episode (and its reset seed) to a resume.
     let steps: Vec<u64> = spy.resets.iter().map(|r| r.0).collect();
-    assert_eq!(steps, [0, 200, 400, 600, 800, 1000]);
-    // Episodes 2–5 explored for all their 200 steps: the state had wandered off 0 ...
+    assert_eq!(steps, [0, 200, 400, 600, 800]);
+    // Episodes 2–4 explored for all their 200 steps: the state had wandered off 0 ...
     let before: Vec<f64> = spy.resets[2..].iter().map(|r| r.1.abs()).collect();
     assert!(before.iter().sum::<f64>() / before.len() as f64 > 0.5, "OU state before the resets: {before:?}");
     // ... and each episode's first action drew one increment from 0 (4σ√dt bounds it here).

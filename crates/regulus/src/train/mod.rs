@@ -203,6 +203,23 @@ pub struct LoopState {
     /// The over-estimation warning, once raised (absent from older checkpoints).
     #[serde(default)]
     pub q_overestimate: Option<QOverestimate>,
+    /// The off-policy episode the run stopped in the middle of (absent at an episode
+    /// boundary), so that resume rebuilds the env's state exactly and continues it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub open_episode: Option<OpenEpisode>,
+}
+
+/// An episode in progress: the reset seed it started from and the actions taken since (the
+/// env is deterministic given both, so replaying them rebuilds its state bit for bit), with
+/// the episode's return so far. Floats are kept as their bits, so the JSON round trip is exact.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OpenEpisode {
+    /// The seed of the episode's reset.
+    pub seed: u64,
+    /// The actions applied so far, step-major, as `f64::to_bits`.
+    pub actions: Vec<u64>,
+    /// The return so far, as `f64::to_bits`.
+    pub return_bits: u64,
 }
 
 impl LoopState {
@@ -216,6 +233,7 @@ impl LoopState {
             last_eval: None,
             stopped: false,
             q_overestimate: None,
+            open_episode: None,
         }
     }
 }

@@ -27,7 +27,7 @@
 
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations};
-use super::{LoopConfig, LoopState, Progress, QOverestimate, RunDir, TrainError, TrainSummary};
+use super::{LoopConfig, LoopState, OpenEpisode, Progress, QOverestimate, RunDir, TrainError, TrainSummary};
 use crate::agent::{Agent, OffPolicyAgent};
 use crate::env::{Env, ResetOptions};
 use crate::policy::to_env_action;
@@ -59,9 +59,17 @@ pub fn train(
     let mut action = vec![0.0; space.dim()];
     let mut action_f32 = vec![0.0f32; space.dim()];
     let mut obs = Vec::new();
-    reset(env, agent, state, &mut obs)?;
+    // The episode's reset seed and actions, kept so that a checkpoint mid-episode can be resumed.
+    let capacity = env.max_episode_steps().unwrap_or(0) * space.dim();
+    let mut episode = Episode { seed: 0, actions: Vec::with_capacity(capacity) };
+    let (mut episode_return, mut episode_len) = match state.open_episode.take() {
+        Some(open) => continue_episode(env, &space, &open, &mut episode, &mut obs)?,
+        None => {
+            reset(env, agent, state, &mut obs, &mut episode)?;
+            (0.0, 0)
+        }
+    };
     let mut next_obs = obs.clone();
-    let (mut episode_return, mut episode_len) = (0.0, 0u64);
     let mut since_checkpoint = 0u64;
     let mut evaluations = Evaluations::new(config, state);
     let mut window = UpdateWindow::new(config, env.reward_bound());
@@ -75,6 +83,7 @@ pub fn train(
         }
         // 2. Step and store.
         let step = env.step(to_env_action(&space, &action))?;
+        episode.actions.extend_from_slice(&action);
         copy_f32(step.obs, &mut next_obs);
         copy_f32(&action, &mut action_f32);
         let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
@@ -121,8 +130,19 @@ pub fn train(
                 shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
                 since_checkpoint = 0;
             }
-            reset(env, agent, state, &mut obs)?;
+            // At the run's last step the next episode is left to whoever continues the run,
+            // so its reset seed is drawn there and only once.
+            if state.step < config.total_steps && !state.stopped {
+                reset(env, agent, state, &mut obs, &mut episode)?;
+            }
         }
+    }
+    if episode_len > 0 && !interrupted {
+        state.open_episode = Some(OpenEpisode {
+            seed: episode.seed,
+            actions: episode.actions.iter().map(|a| a.to_bits()).collect(),
+            return_bits: f64::to_bits(episode_return),
+        });
     }
     window.close(agent, state, log.as_mut())?;
     if let Some(dir) = run {
@@ -133,18 +153,62 @@ pub fn train(
     Ok(shared::summary(state, interrupted, started))
 }
 
+/// The episode in progress: its reset seed and the actions applied since.
+struct Episode {
+    seed: u64,
+    actions: Vec<f64>,
+}
+
 /// Starts an episode from a reset seeded by the loop's generator.
 fn reset(
     env: &mut dyn Env,
     agent: &mut dyn Agent,
     state: &mut LoopState,
     obs: &mut Vec<f32>,
+    episode: &mut Episode,
 ) -> Result<(), TrainError> {
-    let (first, _) = env.reset(Some(state.rng.random()), &ResetOptions::default())?;
+    episode.seed = state.rng.random();
+    episode.actions.clear();
+    let (first, _) = env.reset(Some(episode.seed), &ResetOptions::default())?;
     obs.clear();
     obs.extend(first.iter().map(|&v| v as f32));
     agent.on_episode_start();
     Ok(())
+}
+
+/// Rebuilds the env's state in the episode a checkpoint stopped in: the same reset, then the
+/// same actions. The agent's own per-episode state (exploration noise) came with its
+/// checkpoint, so it is not restarted. Returns the episode's return and length so far.
+fn continue_episode(
+    env: &mut dyn Env,
+    space: &crate::env::Space,
+    open: &OpenEpisode,
+    episode: &mut Episode,
+    obs: &mut Vec<f32>,
+) -> Result<(f64, u64), TrainError> {
+    let dim = space.dim();
+    if dim == 0 || open.actions.len() % dim != 0 {
+        return Err(TrainError::Config(format!(
+            "the checkpoint's open episode holds {} action values, not a multiple of the action dimension {dim}",
+            open.actions.len()
+        )));
+    }
+    episode.seed = open.seed;
+    episode.actions.clear();
+    episode.actions.extend(open.actions.iter().map(|&b| f64::from_bits(b)));
+    let (first, _) = env.reset(Some(open.seed), &ResetOptions::default())?;
+    obs.clear();
+    obs.extend(first.iter().map(|&v| v as f32));
+    for action in episode.actions.chunks_exact(dim) {
+        let step = env.step(to_env_action(space, action))?;
+        if step.terminated || step.truncated {
+            return Err(TrainError::Config(
+                "the checkpoint's open episode ends before its last action: the env does not replay as it ran (another env config?)".into(),
+            ));
+        }
+        copy_f32(step.obs, obs);
+    }
+    Ok((f64::from_bits(open.return_bits), (episode.actions.len() / dim) as u64))
 }
 
 fn copy_f32(from: &[f64], to: &mut [f32]) {
