@@ -66,7 +66,7 @@ fn a_bad_step_count_is_refused_before_anything_is_written() {
 fn straight_and_split(agent: &str, env: &str, section: &str, split: u64, total: u64) {
     let text = format!(
         "env = \"{env}\"\nagent = \"{agent}\"\nseed = 11\n[loop]\ntotal_steps = {total}\nlearning_starts = 150\n\
-         eval_every = 250\neval_episodes = 1\ncheckpoint_every = 100\nlog_updates_every = 1\n{section}"
+         eval_every = 250\neval_episodes = 1\ncheckpoint_every = 100\nlog_updates_every = 7\n{section}"
     );
     let config = TrainConfig::from_toml(&text).unwrap();
     let (a, b) = (scratch(&format!("{agent}-straight-{split}")), scratch(&format!("{agent}-split-{split}")));

@@ -26,7 +26,7 @@ pub struct EpisodeRecord {
 }
 
 /// Update metrics, averaged over a window of updates.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct UpdateRecord {
     /// Env step of the last update in the window.
     pub step: u64,
@@ -106,8 +106,10 @@ const EVALUATIONS: (&str, &str) = ("evaluations.csv", "step,mean_return,std_retu
 const WARNINGS: (&str, &str) = ("warnings.csv", "step,updates,warning,critic,mean_q,bound");
 
 impl MetricsLog {
-    /// Opens the logs in `dir`, keeping rows up to `resume_step` (0 for a new run).
-    pub fn open(dir: &Path, resume_step: u64) -> Result<Self, TrainError> {
+    /// Opens the logs in `dir`, keeping rows up to `resume_step` (0 for a new run) and, of
+    /// `updates.csv`, the rows of at most `logged_updates` updates (a row of a partial window,
+    /// written when the run stopped, is dropped: the resumed run completes that window).
+    pub fn open(dir: &Path, resume_step: u64, logged_updates: u64) -> Result<Self, TrainError> {
         let open = |(name, header): (&str, &str)| -> Result<BufWriter<File>, TrainError> {
             let path = dir.join(name);
             let mut kept = vec![header.to_string()];
@@ -115,8 +117,10 @@ impl MetricsLog {
                 let file = File::open(&path).map_err(io_err(format!("reading {}", path.display())))?;
                 for line in BufReader::new(file).lines().skip(1) {
                     let line = line.map_err(io_err(format!("reading {}", path.display())))?;
-                    let step: u64 = line.split(',').next().and_then(|s| s.parse().ok()).unwrap_or(u64::MAX);
-                    if step <= resume_step {
+                    let mut cells = line.split(',');
+                    let step: u64 = cells.next().and_then(|s| s.parse().ok()).unwrap_or(u64::MAX);
+                    let updates: u64 = cells.next().and_then(|s| s.parse().ok()).unwrap_or(u64::MAX);
+                    if step <= resume_step && (name != UPDATES.0 || updates <= logged_updates) {
                         let missing = header.matches(',').count().saturating_sub(line.matches(',').count());
                         kept.push(line + &",NaN".repeat(missing));
                     }

@@ -207,6 +207,10 @@ pub struct LoopState {
     /// boundary), so that resume rebuilds the env's state exactly and continues it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub open_episode: Option<OpenEpisode>,
+    /// The updates of a window of `updates.csv` not yet complete when the checkpoint was
+    /// taken, so that resume completes the same window.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pending_updates: Vec<metrics::UpdateRecord>,
 }
 
 /// An episode in progress: the reset seed it started from and the actions taken since (the
@@ -234,6 +238,7 @@ impl LoopState {
             stopped: false,
             q_overestimate: None,
             open_episode: None,
+            pending_updates: Vec::new(),
         }
     }
 }

@@ -72,7 +72,8 @@ pub fn train(
     let mut next_obs = obs.clone();
     let mut since_checkpoint = 0u64;
     let mut evaluations = Evaluations::new(config, state);
-    let mut window = UpdateWindow::new(config, env.reward_bound());
+    let mut window =
+        UpdateWindow::new(config, env.reward_bound(), std::mem::take(&mut state.pending_updates));
     let mut interrupted = false;
     while state.step < config.total_steps && !state.stopped {
         // 1. Act.
@@ -127,7 +128,9 @@ pub fn train(
             if let Some(dir) =
                 run.filter(|_| config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every)
             {
+                state.pending_updates.clone_from(&window.pending);
                 shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
+                state.pending_updates.clear();
                 since_checkpoint = 0;
             }
             // At the run's last step the next episode is left to whoever continues the run,
@@ -144,7 +147,10 @@ pub fn train(
             return_bits: f64::to_bits(episode_return),
         });
     }
-    window.close(agent, state, log.as_mut())?;
+    // The partial window is logged for the reader and kept for a resume, which completes it
+    // (and drops this row): a window's row never depends on where a run was split.
+    window.log_partial(log.as_mut())?;
+    state.pending_updates = std::mem::take(&mut window.pending);
     if let Some(dir) = run {
         // The final checkpoint is what `eval` and `simulate --policy DIR` load, and what
         // `--resume` continues from (with more steps, or after an interruption).
@@ -226,8 +232,17 @@ struct UpdateWindow {
 }
 
 impl UpdateWindow {
-    fn new(config: &LoopConfig, reward_bound: Option<f64>) -> Self {
-        Self { pending: Vec::new(), size: config.log_updates_every, reward_bound }
+    fn new(config: &LoopConfig, reward_bound: Option<f64>, pending: Vec<UpdateRecord>) -> Self {
+        Self { pending, size: config.log_updates_every, reward_bound }
+    }
+
+    /// Logs the mean of a window cut short by the run's end, leaving it pending; it is not
+    /// checked against the bound, since its updates are checked when the window completes.
+    fn log_partial(&self, log: Option<&mut MetricsLog>) -> Result<(), TrainError> {
+        match log {
+            Some(log) if !self.pending.is_empty() => log.update(&UpdateRecord::mean(&self.pending)),
+            _ => Ok(()),
+        }
     }
 
     /// Adds an update; a full window becomes a row.

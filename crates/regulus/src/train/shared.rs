@@ -11,7 +11,8 @@ use crate::replay::ReplayBuffer;
 /// Opens the run directory's logs (none without a run directory), keeping the rows up to
 /// the step the run continues from.
 pub(super) fn open_log(run: Option<&RunDir>, state: &LoopState) -> Result<Option<MetricsLog>, TrainError> {
-    run.map(|dir| MetricsLog::open(&dir.path, state.step)).transpose()
+    let logged_updates = state.updates - state.pending_updates.len() as u64;
+    run.map(|dir| MetricsLog::open(&dir.path, state.step, logged_updates)).transpose()
 }
 
 /// Evaluations every `eval_every` env steps: `eval_episodes` deterministic episodes of the
