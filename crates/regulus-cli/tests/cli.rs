@@ -316,12 +316,22 @@ fn an_installed_binary_finds_its_presets_from_any_directory() {
     let exe = bin.join("regulus");
     std::fs::copy(env!("CARGO_BIN_EXE_regulus"), &exe).unwrap();
     let train = |out: &str| {
-        Command::new(&exe)
-            .current_dir(&work)
-            .args(["train", "--env", "CartPole-v1", "--agent", "dqn", "--steps", "300", "--quiet"])
-            .args(["--set", "loop.learning_starts=100", "--set", "loop.eval_every=0", "--out", out])
-            .output()
-            .unwrap()
+        // Another test's child forked while the copy was open for writing can hold it a moment
+        // ("text file busy"), so the first exec may have to wait.
+        for _ in 0..100 {
+            let result = Command::new(&exe)
+                .current_dir(&work)
+                .args(["train", "--env", "CartPole-v1", "--agent", "dqn", "--steps", "300", "--quiet"])
+                .args(["--set", "loop.learning_starts=100", "--set", "loop.eval_every=0", "--out", out])
+                .output();
+            match result {
+                Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy => {
+                    std::thread::sleep(std::time::Duration::from_millis(20))
+                }
+                other => return other.unwrap(),
+            }
+        }
+        panic!("{} stayed busy", exe.display())
     };
     let o = train("built-in");
     assert!(o.status.success(), "{}", stderr(&o));
