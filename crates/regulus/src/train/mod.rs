@@ -227,6 +227,12 @@ pub struct OpenEpisode {
 }
 
 impl LoopState {
+    /// Whether the run has nothing left to train: it reached `total_steps` or its stop
+    /// criterion.
+    pub fn is_done(&self, config: &LoopConfig) -> bool {
+        self.step >= config.total_steps || self.stopped
+    }
+
     /// The state at the start of a run with `seed`.
     pub fn new(seed: u64) -> Self {
         Self {

@@ -50,7 +50,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
-    if state.step >= config.total_steps || state.stopped {
+    if state.is_done(config) {
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
         return Ok(shared::summary(state, false, started));
     }
@@ -75,7 +75,7 @@ pub fn train(
     let mut window =
         UpdateWindow::new(config, env.reward_bound(), std::mem::take(&mut state.pending_updates));
     let mut interrupted = false;
-    while state.step < config.total_steps && !state.stopped {
+    while !state.is_done(config) {
         // 1. Act.
         if state.step < config.learning_starts {
             space.sample(&mut state.rng, &mut action);
@@ -135,7 +135,7 @@ pub fn train(
             }
             // At the run's last step the next episode is left to whoever continues the run,
             // so its reset seed is drawn there and only once.
-            if state.step < config.total_steps && !state.stopped {
+            if !state.is_done(config) {
                 reset(env, agent, state, &mut obs, &mut episode)?;
             }
         }

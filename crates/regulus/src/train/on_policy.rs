@@ -61,7 +61,7 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
-    if state.step >= config.total_steps || state.stopped {
+    if state.is_done(config) {
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
         return Ok(shared::summary(state, false, started));
     }
@@ -75,7 +75,7 @@ pub fn train(
     let mut evaluations = Evaluations::new(config, state);
     let mut interrupted = false;
     agent.rollout_mut().clear();
-    while state.step < config.total_steps && !state.stopped {
+    while !state.is_done(config) {
         // 1. Run π_θold for T steps in each of the N copies.
         let before = state.step;
         collector.collect(envs, agent, state, log.as_mut())?;
@@ -96,7 +96,7 @@ pub fn train(
         }
         // 5. Periodic checkpoint, and new episodes from the loop's generator (not at the
         //    end of the run: the final checkpoint below covers it).
-        let ending = state.step >= config.total_steps || state.stopped;
+        let ending = state.is_done(config);
         if config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every && !ending {
             if let Some(dir) = run {
                 shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
