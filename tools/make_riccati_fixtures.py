@@ -43,6 +43,19 @@ def rows(m):
     return np.asarray(m, dtype=float).tolist()
 
 
+def problem(a, b, q, r, p, k, rel):
+    """The fields of one fixture: the data, SciPy's solution and its relative residual."""
+    return {
+        "a": rows(a),
+        "b": rows(b),
+        "q": rows(q),
+        "r": rows(r),
+        "p": rows(p),
+        "k": rows(k),
+        "scipy_relative_residual": rel,
+    }
+
+
 def care_gain(b, r, p):
     return np.linalg.solve(r, b.T @ p)
 
@@ -123,13 +136,7 @@ def random_cases(rng):
                     {
                         "name": f"{kind}_n{n}_m{m}_{variant}",
                         "kind": kind,
-                        "a": rows(aa),
-                        "b": rows(b),
-                        "q": rows(q),
-                        "r": rows(r),
-                        "p": rows(p),
-                        "k": rows(k),
-                        "scipy_relative_residual": rel,
+                        **problem(aa, b, q, r, p, k, rel),
                     }
                 )
     return cases
@@ -218,27 +225,10 @@ def balance_cases():
         a, b, q, r, params, states = plant()
         entry = {"states": states, "params": params}
         p, k, rel = solved("continuous", a, b, q, r)
-        entry["continuous"] = {
-            "a": rows(a),
-            "b": rows(b),
-            "q": rows(q),
-            "r": rows(r),
-            "p": rows(p),
-            "k": rows(k),
-            "scipy_relative_residual": rel,
-        }
+        entry["continuous"] = problem(a, b, q, r, p, k, rel)
         ad, bd = zoh(a, b, DT)
         pd, kd, reld = solved("discrete", ad, bd, q, r)
-        entry["discrete"] = {
-            "dt": DT,
-            "a": rows(ad),
-            "b": rows(bd),
-            "q": rows(q),
-            "r": rows(r),
-            "p": rows(pd),
-            "k": rows(kd),
-            "scipy_relative_residual": reld,
-        }
+        entry["discrete"] = {"dt": DT, **problem(ad, bd, q, r, pd, kd, reld)}
         out[name] = entry
         print(f"{name}: thesis K = {THESIS_GAINS[name]}")
         print(f"  continuous K = {np.array2string(k[0], precision=4)}")

@@ -9,78 +9,18 @@
 //!
 //! Run: `cargo bench --bench robot` (about half a minute).
 
+mod common;
+
 use std::hint::black_box;
-use std::time::Duration;
 
+use common::{bench_single, bench_vec, quick, COPIES};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use rand::SeedableRng;
-use rand_pcg::Pcg64Mcg;
+use regulus::env::make_with_config;
 use regulus::env::robot::{Arena, Lidar, LidarParams};
-use regulus::env::{make_with_config, Action, ResetOptions, Space, VecEnv};
 
-const ACTIONS: usize = 4096;
-const COPIES: usize = 8;
-
-fn draw_actions(space: &Space, count: usize, seed: u64) -> Vec<f64> {
-    let mut rng = Pcg64Mcg::seed_from_u64(seed);
-    let dim = space.dim();
-    let mut buf = vec![0.0; count * dim];
-    for chunk in buf.chunks_exact_mut(dim) {
-        space.sample(&mut rng, chunk);
-    }
-    buf
-}
-
-fn as_actions<'a>(space: &Space, buf: &'a [f64]) -> Vec<Action<'a>> {
-    match space {
-        Space::Discrete { .. } => buf.iter().map(|&v| Action::Discrete(v as usize)).collect(),
-        Space::Box { .. } => buf.chunks_exact(space.dim()).map(Action::Continuous).collect(),
-    }
-}
-
-fn bench_single(c: &mut Criterion, name: &str, id: &str, config: &str) {
-    let mut env = make_with_config(id, config).expect("valid config");
-    let space = env.action_space().clone();
-    let buf = draw_actions(&space, ACTIONS, 1);
-    let actions = as_actions(&space, &buf);
-    env.reset(Some(0), &ResetOptions::default()).expect("reset succeeds");
-    let mut k = 0;
-    let mut g = c.benchmark_group("robot/single");
-    g.throughput(Throughput::Elements(1));
-    g.bench_function(name, |b| {
-        b.iter(|| {
-            let done = {
-                let step = env.step(actions[k]).expect("step succeeds");
-                black_box(step.obs);
-                step.terminated || step.truncated
-            };
-            if done {
-                env.reset(None, &ResetOptions::default()).expect("reset succeeds");
-            }
-            k = (k + 1) % ACTIONS;
-        })
-    });
-    g.finish();
-}
-
-fn bench_vec(c: &mut Criterion, name: &str, config: &str) {
-    let envs = (0..COPIES).map(|_| make_with_config("robot-nav", config).expect("valid config")).collect();
-    let mut venv = VecEnv::new(envs).expect("same spaces");
-    let space = venv.action_space().clone();
-    let buf = draw_actions(&space, ACTIONS * COPIES, 2);
-    let flat = as_actions(&space, &buf);
-    venv.reset(Some(0)).expect("reset succeeds");
-    let mut k = 0;
-    let mut g = c.benchmark_group("robot/vec8");
-    g.throughput(Throughput::Elements(COPIES as u64));
-    g.bench_function(name, |b| {
-        b.iter(|| {
-            let step = venv.step(&flat[k * COPIES..(k + 1) * COPIES]).expect("step succeeds");
-            black_box(step.observations);
-            k = (k + 1) % ACTIONS;
-        })
-    });
-    g.finish();
+/// A single-env benchmark of `id` with the TOML `config`.
+fn single(c: &mut Criterion, name: &str, id: &str, config: &str) {
+    bench_single(c, "robot/single", name, make_with_config(id, config).expect("valid config"));
 }
 
 fn robot(c: &mut Criterion) {
@@ -98,23 +38,17 @@ fn robot(c: &mut Criterion) {
         })
     });
     g.finish();
-    bench_single(c, "stage", "robot-nav", "");
-    bench_single(c, "clutter", "robot-nav", "map = \"clutter\"");
-    bench_single(c, "clutter_discrete", "robot-nav-discrete", "map = \"clutter\"");
-    bench_single(c, "random_layouts", "robot-nav", "map = \"random\"");
-    bench_vec(c, "clutter", "map = \"clutter\"");
-}
-
-fn config() -> Criterion {
-    Criterion::default()
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_millis(1500))
-        .sample_size(20)
+    single(c, "stage", "robot-nav", "");
+    single(c, "clutter", "robot-nav", "map = \"clutter\"");
+    single(c, "clutter_discrete", "robot-nav-discrete", "map = \"clutter\"");
+    single(c, "random_layouts", "robot-nav", "map = \"random\"");
+    let envs = (0..COPIES).map(|_| make_with_config("robot-nav", "map = \"clutter\"").expect("valid config"));
+    bench_vec(c, "robot/vec8", "clutter", envs.collect());
 }
 
 criterion_group! {
     name = benches;
-    config = config();
+    config = quick();
     targets = robot
 }
 criterion_main!(benches);

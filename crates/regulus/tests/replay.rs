@@ -292,15 +292,19 @@ fn beta_anneals_linearly_and_stops_at_one() {
     let mut batch = Batch::new(2, OBS, ACT);
     for t in 0..12u64 {
         let want = if t >= 8 { 1.0 } else { 0.2 + 0.1 * t as f64 };
-        assert!((prop.beta() - want).abs() < 1e-12, "step {t}: β = {}", prop.beta());
-        assert!((rank.beta() - want).abs() < 1e-12);
-        assert_eq!(prop.sample_calls(), t);
+        assert!(
+            (prop.priority_state().beta() - want).abs() < 1e-12,
+            "step {t}: β = {}",
+            prop.priority_state().beta()
+        );
+        assert!((rank.priority_state().beta() - want).abs() < 1e-12);
+        assert_eq!(prop.priority_state().sample_calls(), t);
         prop.sample(&mut rng, &mut batch);
         rank.sample(&mut rng, &mut batch);
     }
-    assert_eq!(prop.beta(), 1.0);
+    assert_eq!(prop.priority_state().beta(), 1.0);
     let instant = PrioritizedConfig { beta_steps: 0, ..PrioritizedConfig::default() };
-    assert_eq!(ProportionalReplay::new(4, OBS, ACT, instant).unwrap().beta(), 1.0);
+    assert_eq!(ProportionalReplay::new(4, OBS, ACT, instant).unwrap().priority_state().beta(), 1.0);
 }
 
 #[test]
@@ -335,9 +339,9 @@ fn priority_updates_take_effect_and_new_transitions_get_the_maximum() {
     for t in 0..3 {
         push_t(&mut prop, t);
     }
-    assert_eq!(prop.max_priority(), 1.0);
+    assert_eq!(prop.priority_state().max_priority(), 1.0);
     prop.update_priorities(&[0, 1], &[-3.0, 1.0]);
-    assert!((prop.max_priority() - (3.0 + 1e-6)).abs() < 1e-12, "|δ| is used");
+    assert!((prop.priority_state().max_priority() - (3.0 + 1e-6)).abs() < 1e-12, "|δ| is used");
     let total = 3.0 + 1e-6 + 1.0 + 1e-6 + 1.0;
     assert!((prop.probability(0) - (3.0 + 1e-6) / total).abs() < 1e-12);
 }
@@ -389,8 +393,8 @@ fn sample_uniform_ignores_priorities_and_the_beta_schedule() {
         rank.sample_uniform(&mut rng, &mut Batch::new(2, OBS, ACT));
         prop.sample_uniform(&mut rng, &mut Batch::new(2, OBS, ACT));
     }
-    assert_eq!((rank.sample_calls(), prop.sample_calls()), (0, 0));
-    assert_eq!((rank.beta(), prop.beta()), (0.2, 0.2));
+    assert_eq!((rank.priority_state().sample_calls(), prop.priority_state().sample_calls()), (0, 0));
+    assert_eq!((rank.priority_state().beta(), prop.priority_state().beta()), (0.2, 0.2));
 }
 
 #[test]

@@ -544,6 +544,16 @@ fn largest_change(before: &[f32], after: &[f32]) -> f32 {
     before.iter().zip(after).map(|(b, a)| (a - b).abs()).fold(0.0, f32::max)
 }
 
+/// The agent of the one-update tests: one hidden layer of 16, batches of 32 from a replay of
+/// 64, an actor update at every critic update, on a 3-observation, 1-action (±2) task.
+fn small_config() -> Td3Config {
+    Td3Config { hidden: vec![16], batch_size: 32, policy_delay: 1, ..Td3Config::default() }
+}
+
+fn small_agent(config: Td3Config) -> Td3 {
+    Td3::new(config, 3, &[-2.0], &[2.0], 0, 5).unwrap()
+}
+
 #[test]
 fn the_actor_steps_at_its_own_learning_rate() {
     // Adam's first step moves a parameter by about its learning rate (g/√g² = ±1), so the
@@ -551,14 +561,7 @@ fn the_actor_steps_at_its_own_learning_rate() {
     // the same batch, do not depend on it.
     let mut replay = random_replay(&ReplayConfig::Uniform, 64, 9);
     let mut first_step = |actor_learning_rate| {
-        let config = Td3Config {
-            hidden: vec![16],
-            batch_size: 32,
-            policy_delay: 1,
-            actor_learning_rate,
-            ..Td3Config::default()
-        };
-        let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 5).unwrap();
+        let mut agent = small_agent(Td3Config { actor_learning_rate, ..small_config() });
         let before = agent.actor().params().to_vec();
         agent.update(replay.as_mut(), &mut Pcg64Mcg::seed_from_u64(5));
         (largest_change(&before, agent.actor().params()), agent.critic(0).params().to_vec())
@@ -580,15 +583,7 @@ fn only_the_preactivation_penalty_reaches_a_saturated_actor() {
     // Adam's first step, the learning rate.
     let mut replay = random_replay(&ReplayConfig::Uniform, 64, 9);
     let mut after_one_update = |action_l2, preactivation_l2| {
-        let config = Td3Config {
-            hidden: vec![16],
-            batch_size: 32,
-            policy_delay: 1,
-            action_l2,
-            preactivation_l2,
-            ..Td3Config::default()
-        };
-        let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 5).unwrap();
+        let mut agent = small_agent(Td3Config { action_l2, preactivation_l2, ..small_config() });
         let last = *agent.actor().layers().last().unwrap();
         let p = agent.actor_mut().params_mut();
         p[last.weight_offset..last.bias_offset].fill(0.0);
@@ -617,15 +612,7 @@ fn the_action_penalty_and_critic_weight_decay_shrink_what_they_act_on() {
     let mut probe = Batch::new(64, 3, 1);
     replay.sample(&mut Pcg64Mcg::seed_from_u64(1), &mut probe);
     let mut train = |action_l2, critic_weight_decay| {
-        let config = Td3Config {
-            hidden: vec![16],
-            batch_size: 32,
-            policy_delay: 1,
-            action_l2,
-            critic_weight_decay,
-            ..Td3Config::default()
-        };
-        let mut agent = Td3::new(config, 3, &[-2.0], &[2.0], 0, 5).unwrap();
+        let mut agent = small_agent(Td3Config { action_l2, critic_weight_decay, ..small_config() });
         let mut rng = Pcg64Mcg::seed_from_u64(5);
         for _ in 0..50 {
             agent.update(replay.as_mut(), &mut rng);

@@ -8,9 +8,21 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 
-/// Generates the pass-through methods a wrapper does not override.
+/// Generates the pass-through methods a wrapper does not override: `common`, the ones no
+/// wrapper here changes (identity, state views, the model), then the listed others.
 macro_rules! delegate {
-    ($($method:ident),* $(,)?) => { $( delegate!(@one $method); )* };
+    (common $(, $method:ident)* $(,)?) => {
+        delegate!(@one id);
+        delegate!(@one observation_space);
+        delegate!(@one state);
+        delegate!(@one state_names);
+        delegate!(@one action_names);
+        delegate!(@one applied_action);
+        delegate!(@one dt);
+        delegate!(@one plant);
+        delegate!(@one task);
+        $( delegate!(@one $method); )*
+    };
     (@one id) => { fn id(&self) -> &str { self.inner.id() } };
     (@one observation_space) => { fn observation_space(&self) -> &Space { self.inner.observation_space() } };
     (@one action_space) => { fn action_space(&self) -> &Space { self.inner.action_space() } };
@@ -32,20 +44,7 @@ macro_rules! delegate {
 macro_rules! observation_wrapper {
     ($ty:ty) => {
         impl Env for $ty {
-            delegate!(
-                id,
-                observation_space,
-                action_space,
-                state,
-                state_names,
-                action_names,
-                applied_action,
-                dt,
-                max_episode_steps,
-                plant,
-                task,
-                reward_bound
-            );
+            delegate!(common, action_space, max_episode_steps, reward_bound);
             fn observation(&self) -> &[f64] {
                 &self.buffer
             }
@@ -88,20 +87,7 @@ impl TimeLimit {
 }
 
 impl Env for TimeLimit {
-    delegate!(
-        id,
-        observation_space,
-        action_space,
-        observation,
-        state,
-        state_names,
-        action_names,
-        applied_action,
-        dt,
-        plant,
-        task,
-        reward_bound
-    );
+    delegate!(common, action_space, observation, reward_bound);
     fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
         self.elapsed = 0;
         self.inner.reset(seed, options)
@@ -139,20 +125,7 @@ impl RewardTransform {
 }
 
 impl Env for RewardTransform {
-    delegate!(
-        id,
-        observation_space,
-        action_space,
-        observation,
-        state,
-        state_names,
-        action_names,
-        applied_action,
-        dt,
-        max_episode_steps,
-        plant,
-        task
-    );
+    delegate!(common, action_space, observation, max_episode_steps);
     fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
         self.inner.reset(seed, options)
     }
@@ -193,20 +166,7 @@ impl PotentialShaping {
 }
 
 impl Env for PotentialShaping {
-    delegate!(
-        id,
-        observation_space,
-        action_space,
-        observation,
-        state,
-        state_names,
-        action_names,
-        applied_action,
-        dt,
-        max_episode_steps,
-        plant,
-        task
-    );
+    delegate!(common, action_space, observation, max_episode_steps);
     fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
         self.inner.reset(seed, options)?;
         self.last = (self.potential)(self.inner.state());
@@ -276,20 +236,7 @@ impl DiscretizeActions {
 }
 
 impl Env for DiscretizeActions {
-    delegate!(
-        id,
-        observation_space,
-        observation,
-        state,
-        state_names,
-        action_names,
-        applied_action,
-        dt,
-        max_episode_steps,
-        plant,
-        task,
-        reward_bound
-    );
+    delegate!(common, observation, max_episode_steps, reward_bound);
     fn action_space(&self) -> &Space {
         &self.space
     }

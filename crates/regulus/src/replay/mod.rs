@@ -39,7 +39,7 @@ use std::io::{Read, Write};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
-pub use prioritized::{ProportionalReplay, RankReplay};
+pub use prioritized::{PriorityState, ProportionalReplay, RankReplay};
 pub use rollout::{compute_gae, RolloutBuffer};
 pub use sum_tree::SumTree;
 pub use uniform::UniformReplay;

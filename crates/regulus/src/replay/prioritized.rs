@@ -43,7 +43,7 @@ use rand_pcg::Pcg64Mcg;
 
 use super::storage::{
     check_dims, expect_header, read_exact, read_f64, read_f64s, read_u32s, read_u64, read_u64s, read_usize,
-    write_f64, write_f64s, write_header, write_u32s, write_u64, write_u64s, Kind, Storage,
+    store_methods, write_f64, write_f64s, write_header, write_u32s, write_u64, write_u64s, Kind, Storage,
 };
 use super::{Batch, PrioritizedConfig, ReplayBuffer, ReplayError, SumTree};
 
@@ -63,15 +63,6 @@ fn priority(index: usize, td_error: f32, epsilon: f64) -> f64 {
     td_error.abs() as f64 + epsilon
 }
 
-/// β for the `calls`-th call of `sample` (0-based): linear from β0 to 1 over `beta_steps`.
-fn beta_at(config: &PrioritizedConfig, calls: u64) -> f64 {
-    if calls >= config.beta_steps {
-        1.0
-    } else {
-        config.beta0 + (1.0 - config.beta0) * calls as f64 / config.beta_steps as f64
-    }
-}
-
 fn check_update(len: usize, indices: &[usize], td_errors: &[f32]) {
     assert_eq!(
         indices.len(),
@@ -85,35 +76,98 @@ fn check_update(len: usize, indices: &[usize], td_errors: &[f32]) {
     }
 }
 
-/// The state both prioritized kinds write after the transitions.
-fn write_common(
-    w: &mut dyn Write,
-    c: &PrioritizedConfig,
+/// What both prioritized kinds keep besides their transitions and their priority structure:
+/// the settings, the position in the β schedule (step 4) and the priority new transitions
+/// get (step 1).
+#[derive(Clone, Debug)]
+pub struct PriorityState {
+    config: PrioritizedConfig,
+    /// `sample` calls so far: the position in the β schedule.
     calls: u64,
+    /// The largest p = |δ| + ε ever given (1 before the first update), for new transitions.
     max_priority: f64,
-) -> std::io::Result<()> {
-    write_f64(w, c.alpha)?;
-    write_f64(w, c.beta0)?;
-    write_u64(w, c.beta_steps)?;
-    write_f64(w, c.epsilon)?;
-    write_f64(w, c.rank_stale_fraction)?;
-    write_u64(w, calls)?;
-    write_f64(w, max_priority)
 }
 
-fn read_common(r: &mut dyn Read) -> Result<(PrioritizedConfig, u64, f64), ReplayError> {
-    let config = PrioritizedConfig {
-        alpha: read_f64(r, "alpha")?,
-        beta0: read_f64(r, "beta0")?,
-        beta_steps: read_u64(r, "beta_steps")?,
-        epsilon: read_f64(r, "epsilon")?,
-        rank_stale_fraction: read_f64(r, "rank_stale_fraction")?,
-    };
-    config.validate().map_err(|e| ReplayError::Corrupt(e.to_string()))?;
-    let calls = read_u64(r, "the number of sample calls")?;
-    let max_priority = read_f64(r, "the maximum priority")?;
-    check_priority(max_priority, "the maximum priority")?;
-    Ok((config, calls, max_priority))
+impl PriorityState {
+    fn new(config: PrioritizedConfig) -> Result<Self, ReplayError> {
+        config.validate()?;
+        Ok(Self { config, calls: 0, max_priority: 1.0 })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PrioritizedConfig {
+        &self.config
+    }
+
+    /// The β the next `sample` uses: linear from β0 to 1 over `beta_steps` calls.
+    pub fn beta(&self) -> f64 {
+        let c = &self.config;
+        if self.calls >= c.beta_steps {
+            1.0
+        } else {
+            c.beta0 + (1.0 - c.beta0) * self.calls as f64 / c.beta_steps as f64
+        }
+    }
+
+    /// How many times `sample` has been called.
+    pub fn sample_calls(&self) -> u64 {
+        self.calls
+    }
+
+    /// The priority new transitions get.
+    pub fn max_priority(&self) -> f64 {
+        self.max_priority
+    }
+
+    /// This `sample` call's β; the schedule moves on.
+    fn next_beta(&mut self) -> f64 {
+        let beta = self.beta();
+        self.calls = self.calls.saturating_add(1);
+        beta
+    }
+
+    /// The new priorities p = |δ| + ε of the slots `indices` (step 5), checked against the
+    /// `len` stored slots; the maximum follows them.
+    fn updates<'a>(
+        &'a mut self,
+        len: usize,
+        indices: &'a [usize],
+        td_errors: &'a [f32],
+    ) -> impl Iterator<Item = (usize, f64)> + 'a {
+        check_update(len, indices, td_errors);
+        indices.iter().zip(td_errors).map(move |(&i, &td)| {
+            let p = priority(i, td, self.config.epsilon);
+            self.max_priority = self.max_priority.max(p);
+            (i, p)
+        })
+    }
+
+    /// The part of the file both kinds write after the transitions.
+    fn write(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let c = &self.config;
+        write_f64(w, c.alpha)?;
+        write_f64(w, c.beta0)?;
+        write_u64(w, c.beta_steps)?;
+        write_f64(w, c.epsilon)?;
+        write_f64(w, c.rank_stale_fraction)?;
+        write_u64(w, self.calls)?;
+        write_f64(w, self.max_priority)
+    }
+
+    fn read(r: &mut dyn Read) -> Result<Self, ReplayError> {
+        let config = PrioritizedConfig {
+            alpha: read_f64(r, "alpha")?,
+            beta0: read_f64(r, "beta0")?,
+            beta_steps: read_u64(r, "beta_steps")?,
+            epsilon: read_f64(r, "epsilon")?,
+            rank_stale_fraction: read_f64(r, "rank_stale_fraction")?,
+        };
+        config.validate().map_err(|e| ReplayError::Corrupt(e.to_string()))?;
+        let calls = read_u64(r, "the number of sample calls")?;
+        let max_priority = read_f64(r, "the maximum priority")?;
+        check_priority(max_priority, "the maximum priority")?;
+        Ok(Self { config, calls, max_priority })
+    }
 }
 
 fn check_priority(p: f64, what: &str) -> Result<(), ReplayError> {
@@ -135,13 +189,9 @@ fn check_priority(p: f64, what: &str) -> Result<(), ReplayError> {
 #[derive(Clone, Debug)]
 pub struct ProportionalReplay {
     store: Storage,
-    config: PrioritizedConfig,
+    state: PriorityState,
     /// p_i^α per slot; the total and the minimum give the normalisers of P and w.
     tree: SumTree,
-    /// The largest p = |δ| + ε ever given (1 before the first update), for new transitions.
-    max_priority: f64,
-    /// `sample` calls so far: the position in the β schedule.
-    calls: u64,
 }
 
 impl ProportionalReplay {
@@ -152,29 +202,14 @@ impl ProportionalReplay {
         act_dim: usize,
         config: PrioritizedConfig,
     ) -> Result<Self, ReplayError> {
-        config.validate()?;
+        let state = PriorityState::new(config)?;
         let store = Storage::new(capacity, obs_dim, act_dim)?;
-        Ok(Self { store, config, tree: SumTree::new(capacity), max_priority: 1.0, calls: 0 })
+        Ok(Self { store, state, tree: SumTree::new(capacity) })
     }
 
-    /// The settings.
-    pub fn config(&self) -> &PrioritizedConfig {
-        &self.config
-    }
-
-    /// The β the next `sample` uses.
-    pub fn beta(&self) -> f64 {
-        beta_at(&self.config, self.calls)
-    }
-
-    /// How many times `sample` has been called.
-    pub fn sample_calls(&self) -> u64 {
-        self.calls
-    }
-
-    /// The priority new transitions get.
-    pub fn max_priority(&self) -> f64 {
-        self.max_priority
+    /// The settings, the β schedule and the maximum priority.
+    pub fn priority_state(&self) -> &PriorityState {
+        &self.state
     }
 
     /// P(i) of stored slot `i` under the current priorities.
@@ -185,45 +220,30 @@ impl ProportionalReplay {
 
     pub(crate) fn read_body(r: &mut dyn Read) -> Result<Self, ReplayError> {
         let store = Storage::read(r)?;
-        let (config, calls, max_priority) = read_common(r)?;
+        let state = PriorityState::read(r)?;
         let leaves = read_f64s(r, store.len, store.len, "the priorities")?;
         let mut tree = SumTree::new(store.capacity);
         for (i, &v) in leaves.iter().enumerate() {
             check_priority(v, "a priority")?;
             tree.set(i, v);
         }
-        Ok(Self { store, config, tree, max_priority, calls })
+        Ok(Self { store, state, tree })
     }
 }
 
 impl ReplayBuffer for ProportionalReplay {
+    store_methods!(Kind::Proportional);
+
     fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], terminated: bool) {
         // Step 1: the new transition carries the maximum priority.
         let i = self.store.push(obs, action, reward, next_obs, terminated);
-        self.tree.set(i, leaf(self.max_priority, self.config.alpha));
-    }
-
-    fn len(&self) -> usize {
-        self.store.len
-    }
-
-    fn capacity(&self) -> usize {
-        self.store.capacity
-    }
-
-    fn obs_dim(&self) -> usize {
-        self.store.obs_dim
-    }
-
-    fn act_dim(&self) -> usize {
-        self.store.act_dim
+        self.tree.set(i, leaf(self.state.max_priority, self.state.config.alpha));
     }
 
     fn sample(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
         self.store.check_sample(batch);
         // Step 4: this call's β, then advance the schedule.
-        let beta = self.beta();
-        self.calls = self.calls.saturating_add(1);
+        let beta = self.state.next_beta();
         // Step 2: one draw from each of `batch_size` segments of equal mass.
         let total = self.tree.total();
         let segment = total / batch.batch_size() as f64;
@@ -237,34 +257,20 @@ impl ReplayBuffer for ProportionalReplay {
         }
     }
 
-    fn sample_uniform(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
-        self.store.sample_uniform(rng, batch);
-    }
-
     fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
         // Step 5.
-        check_update(self.store.len, indices, td_errors);
-        for (&i, &td) in indices.iter().zip(td_errors) {
-            let p = priority(i, td, self.config.epsilon);
-            self.max_priority = self.max_priority.max(p);
-            self.tree.set(i, leaf(p, self.config.alpha));
+        let alpha = self.state.config.alpha;
+        for (i, p) in self.state.updates(self.store.len, indices, td_errors) {
+            self.tree.set(i, leaf(p, alpha));
         }
     }
 
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         write_header(w, Kind::Proportional)?;
         self.store.write(w)?;
-        write_common(w, &self.config, self.calls, self.max_priority)?;
+        self.state.write(w)?;
         let leaves: Vec<f64> = (0..self.store.len).map(|i| self.tree.get(i)).collect();
         write_f64s(w, &leaves)
-    }
-
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), ReplayError> {
-        expect_header(r, Kind::Proportional)?;
-        let loaded = Self::read_body(r)?;
-        check_dims(&loaded.store, self.store.obs_dim, self.store.act_dim)?;
-        *self = loaded;
-        Ok(())
     }
 }
 
@@ -303,11 +309,7 @@ fn key_slot(key: u64) -> usize {
 #[derive(Clone, Debug)]
 pub struct RankReplay {
     store: Storage,
-    config: PrioritizedConfig,
-    /// The largest p = |δ| + ε ever given (1 before the first update), for new transitions.
-    max_priority: f64,
-    /// `sample` calls so far: the position in the β schedule.
-    calls: u64,
+    state: PriorityState,
     /// p_i = |δ_i| + ε per slot; only the order matters.
     priorities: Vec<f64>,
     /// `cumulative[r] = Σ_{k=1}^{r+1} k^−α`, for every buffer size up to the capacity.
@@ -338,15 +340,13 @@ impl RankReplay {
         act_dim: usize,
         config: PrioritizedConfig,
     ) -> Result<Self, ReplayError> {
-        config.validate()?;
+        let state = PriorityState::new(config)?;
         let store = Storage::new(capacity, obs_dim, act_dim)?;
-        let cumulative = cumulative(capacity, config.alpha);
+        let cumulative = cumulative(capacity, state.config.alpha);
         Ok(Self {
             coarse: coarse(&cumulative),
             cumulative,
-            config,
-            max_priority: 1.0,
-            calls: 0,
+            state,
             priorities: vec![0.0; capacity],
             sorted: Vec::with_capacity(capacity),
             fresh: Vec::with_capacity(capacity),
@@ -358,31 +358,16 @@ impl RankReplay {
         })
     }
 
-    /// The settings.
-    pub fn config(&self) -> &PrioritizedConfig {
-        &self.config
-    }
-
-    /// The β the next `sample` uses.
-    pub fn beta(&self) -> f64 {
-        beta_at(&self.config, self.calls)
-    }
-
-    /// How many times `sample` has been called.
-    pub fn sample_calls(&self) -> u64 {
-        self.calls
-    }
-
-    /// The priority new transitions get.
-    pub fn max_priority(&self) -> f64 {
-        self.max_priority
+    /// The settings, the β schedule and the maximum priority.
+    pub fn priority_state(&self) -> &PriorityState {
+        &self.state
     }
 
     /// P of drawing the transition at rank `rank` (1-based) of the current `len()`.
     pub fn rank_probability(&self, rank: usize) -> f64 {
         let n = self.store.len;
         assert!((1..=n).contains(&rank), "rank {rank} outside 1..={n}");
-        (rank as f64).powf(-self.config.alpha) / self.cumulative[n - 1]
+        (rank as f64).powf(-self.state.config.alpha) / self.cumulative[n - 1]
     }
 
     /// Rebuilds the order now rather than when `rank_stale_fraction` is reached.
@@ -430,15 +415,10 @@ impl RankReplay {
         self.stale = 0;
     }
 
-    fn mark_stale(&mut self, s: usize) {
-        if self.flags[s] & STALE == 0 {
-            self.flags[s] |= STALE;
-            self.stale += 1;
-        }
-    }
-
     fn rebuild_if_stale(&mut self) {
-        if self.stale > 0 && self.stale as f64 >= self.config.rank_stale_fraction * self.store.len as f64 {
+        if self.stale > 0
+            && self.stale as f64 >= self.state.config.rank_stale_fraction * self.store.len as f64
+        {
             self.rebuild_order();
         }
     }
@@ -456,7 +436,7 @@ impl RankReplay {
 
     pub(crate) fn read_body(r: &mut dyn Read) -> Result<Self, ReplayError> {
         let store = Storage::read(r)?;
-        let (config, calls, max_priority) = read_common(r)?;
+        let state = PriorityState::read(r)?;
         let (n, capacity) = (store.len, store.capacity);
         let priorities = read_f64s(r, n, capacity, "the priorities")?;
         for &p in &priorities[..n] {
@@ -524,13 +504,11 @@ impl RankReplay {
             }
         }
         let stale = flags[..n].iter().filter(|&&f| f & STALE != 0).count();
-        let cumulative = cumulative(capacity, config.alpha);
+        let cumulative = cumulative(capacity, state.config.alpha);
         Ok(Self {
             coarse: coarse(&cumulative),
             cumulative,
-            config,
-            max_priority,
-            calls,
+            state,
             priorities,
             sorted,
             fresh,
@@ -540,6 +518,14 @@ impl RankReplay {
             scratch: Vec::with_capacity(capacity),
             store,
         })
+    }
+}
+
+/// Flags slot `s` STALE, counting it once.
+fn mark_stale(flags: &mut [u8], stale: &mut usize, s: usize) {
+    if flags[s] & STALE == 0 {
+        flags[s] |= STALE;
+        *stale += 1;
     }
 }
 
@@ -574,47 +560,32 @@ fn cumulative(n: usize, alpha: f64) -> Vec<f64> {
 }
 
 impl ReplayBuffer for RankReplay {
+    store_methods!(Kind::Rank);
+
     fn push(&mut self, obs: &[f32], action: &[f32], reward: f32, next_obs: &[f32], terminated: bool) {
         // Step 1: maximum priority, hence the top ranks until the next rebuild.
         let s = self.store.push(obs, action, reward, next_obs, terminated);
-        self.priorities[s] = self.max_priority;
+        self.priorities[s] = self.state.max_priority;
         if self.flags[s] & IN_FRESH == 0 {
             self.flags[s] |= IN_FRESH;
             self.fresh.push(s as u32);
         }
         // Overwriting a sorted slot leaves its old place there stale.
         if s < self.sorted.len() {
-            self.mark_stale(s);
+            mark_stale(&mut self.flags, &mut self.stale, s);
         }
-    }
-
-    fn len(&self) -> usize {
-        self.store.len
-    }
-
-    fn capacity(&self) -> usize {
-        self.store.capacity
-    }
-
-    fn obs_dim(&self) -> usize {
-        self.store.obs_dim
-    }
-
-    fn act_dim(&self) -> usize {
-        self.store.act_dim
     }
 
     fn sample(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
         self.store.check_sample(batch);
         self.rebuild_if_stale();
         // Step 4.
-        let beta = self.beta();
-        self.calls = self.calls.saturating_add(1);
+        let beta = self.state.next_beta();
         // Step 2: stratified draws of a rank from the CDF of eq. 5 for the current N.
         let n = self.store.len;
         let segment = self.cumulative[n - 1] / batch.batch_size() as f64;
         // Step 3: (N·P(r))^−β / (N·P(N))^−β = (r / N)^{αβ}.
-        let exponent = self.config.alpha * beta;
+        let exponent = self.state.config.alpha * beta;
         for k in 0..batch.batch_size() {
             let u = (k as f64 + rng.random::<f64>()) * segment;
             let r = find_rank(&self.cumulative, &self.coarse, n, u);
@@ -624,29 +595,22 @@ impl ReplayBuffer for RankReplay {
         }
     }
 
-    fn sample_uniform(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
-        self.store.sample_uniform(rng, batch);
-    }
-
     fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
         // Step 5: record the new priorities; the order follows at the next rebuild.
-        check_update(self.store.len, indices, td_errors);
-        for (&s, &td) in indices.iter().zip(td_errors) {
-            let p = priority(s, td, self.config.epsilon);
-            self.max_priority = self.max_priority.max(p);
+        for (s, p) in self.state.updates(self.store.len, indices, td_errors) {
             self.priorities[s] = p;
             if self.flags[s] & (IN_FRESH | IN_DIRTY) == 0 {
                 self.flags[s] |= IN_DIRTY;
                 self.dirty.push(s as u32);
             }
-            self.mark_stale(s);
+            mark_stale(&mut self.flags, &mut self.stale, s);
         }
     }
 
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         write_header(w, Kind::Rank)?;
         self.store.write(w)?;
-        write_common(w, &self.config, self.calls, self.max_priority)?;
+        self.state.write(w)?;
         write_f64s(w, &self.priorities[..self.store.len])?;
         write_u64(w, self.sorted.len() as u64)?;
         write_u64s(w, &self.sorted)?;
@@ -655,14 +619,6 @@ impl ReplayBuffer for RankReplay {
         write_u64(w, self.dirty.len() as u64)?;
         write_u32s(w, &self.dirty)?;
         w.write_all(&self.flags[..self.store.len])
-    }
-
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), ReplayError> {
-        expect_header(r, Kind::Rank)?;
-        let loaded = Self::read_body(r)?;
-        check_dims(&loaded.store, self.store.obs_dim, self.store.act_dim)?;
-        *self = loaded;
-        Ok(())
     }
 }
 

@@ -318,6 +318,41 @@ pub(crate) fn read_f64(r: &mut dyn Read, what: &'static str) -> Result<f64, Repl
     Ok(f64::from_bits(read_u64(r, what)?))
 }
 
+/// The [`ReplayBuffer`](super::ReplayBuffer) methods every kind answers from its transition
+/// ring `self.store` alone, and `load`, which differs only by the kind tag `$kind`.
+macro_rules! store_methods {
+    ($kind:expr) => {
+        fn len(&self) -> usize {
+            self.store.len
+        }
+
+        fn capacity(&self) -> usize {
+            self.store.capacity
+        }
+
+        fn obs_dim(&self) -> usize {
+            self.store.obs_dim
+        }
+
+        fn act_dim(&self) -> usize {
+            self.store.act_dim
+        }
+
+        fn sample_uniform(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
+            self.store.sample_uniform(rng, batch);
+        }
+
+        fn load(&mut self, r: &mut dyn Read) -> Result<(), ReplayError> {
+            expect_header(r, $kind)?;
+            let loaded = Self::read_body(r)?;
+            check_dims(&loaded.store, self.store.obs_dim, self.store.act_dim)?;
+            *self = loaded;
+            Ok(())
+        }
+    };
+}
+pub(crate) use store_methods;
+
 /// Generates a chunked reader of `n` little-endian values into a vector that is then grown to
 /// `total` (zero-filled), reserving only as the data arrives.
 macro_rules! chunked_reader {

@@ -5,7 +5,7 @@ use std::io::{Read, Write};
 
 use rand_pcg::Pcg64Mcg;
 
-use super::storage::{check_dims, expect_header, write_header, Kind, Storage};
+use super::storage::{check_dims, expect_header, store_methods, write_header, Kind, Storage};
 use super::{Batch, ReplayBuffer, ReplayError};
 
 /// A ring buffer drawn uniformly with replacement; every weight is 1.
@@ -31,40 +31,14 @@ impl ReplayBuffer for UniformReplay {
         self.store.push(obs, action, reward, next_obs, terminated);
     }
 
-    fn len(&self) -> usize {
-        self.store.len
-    }
-
-    fn capacity(&self) -> usize {
-        self.store.capacity
-    }
-
-    fn obs_dim(&self) -> usize {
-        self.store.obs_dim
-    }
-
-    fn act_dim(&self) -> usize {
-        self.store.act_dim
-    }
+    store_methods!(Kind::Uniform);
 
     fn sample(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
-        self.store.sample_uniform(rng, batch);
-    }
-
-    fn sample_uniform(&mut self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
         self.store.sample_uniform(rng, batch);
     }
 
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         write_header(w, Kind::Uniform)?;
         self.store.write(w)
-    }
-
-    fn load(&mut self, r: &mut dyn Read) -> Result<(), ReplayError> {
-        expect_header(r, Kind::Uniform)?;
-        let loaded = Self::read_body(r)?;
-        check_dims(&loaded.store, self.store.obs_dim, self.store.act_dim)?;
-        *self = loaded;
-        Ok(())
     }
 }

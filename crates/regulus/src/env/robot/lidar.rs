@@ -8,6 +8,7 @@
 //! Ranges are measured from the robot's centre, where the scanner sits.
 
 use super::arena::{Arena, Vec2};
+use crate::env::EnvError;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
@@ -45,18 +46,30 @@ pub struct Lidar {
 
 impl Lidar {
     /// Builds the scanner, checking its settings.
-    pub fn new(params: LidarParams) -> Result<Self, String> {
+    pub fn new(params: LidarParams) -> Result<Self, EnvError> {
         if params.beams == 0 || params.beams > 4096 {
-            return Err(format!("lidar.beams = {} must lie in 1..=4096", params.beams));
+            return Err(EnvError::InvalidConfig(format!(
+                "lidar.beams = {} must lie in 1..=4096",
+                params.beams
+            )));
         }
         if !(params.fov_deg.is_finite() && params.fov_deg > 0.0 && params.fov_deg <= 360.0) {
-            return Err(format!("lidar.fov_deg = {} must lie in (0, 360]", params.fov_deg));
+            return Err(EnvError::InvalidConfig(format!(
+                "lidar.fov_deg = {} must lie in (0, 360]",
+                params.fov_deg
+            )));
         }
         if !(params.max_range.is_finite() && params.max_range > 0.0) {
-            return Err(format!("lidar.max_range = {} must be finite and > 0", params.max_range));
+            return Err(EnvError::InvalidConfig(format!(
+                "lidar.max_range = {} must be finite and > 0",
+                params.max_range
+            )));
         }
         if !(params.noise_std.is_finite() && params.noise_std >= 0.0) {
-            return Err(format!("lidar.noise_std = {} must be finite and ≥ 0", params.noise_std));
+            return Err(EnvError::InvalidConfig(format!(
+                "lidar.noise_std = {} must be finite and ≥ 0",
+                params.noise_std
+            )));
         }
         let n = params.beams;
         let fov = params.fov_deg.to_radians();

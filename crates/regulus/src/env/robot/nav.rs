@@ -64,7 +64,7 @@ impl Default for NavTask {
 }
 
 impl NavTask {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), EnvError> {
         let non_negative = [
             ("progress_scale", self.progress_scale),
             ("arrival_bonus", self.arrival_bonus),
@@ -74,16 +74,22 @@ impl NavTask {
             ("start_margin", self.start_margin),
         ];
         if let Some((name, v)) = non_negative.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
-            return Err(format!("task.{name} = {v} must be finite and ≥ 0"));
+            return Err(EnvError::InvalidConfig(format!("task.{name} = {v} must be finite and ≥ 0")));
         }
         if !(self.goal_radius.is_finite() && self.goal_radius > 0.0) {
-            return Err(format!("task.goal_radius = {} must be finite and > 0", self.goal_radius));
+            return Err(EnvError::InvalidConfig(format!(
+                "task.goal_radius = {} must be finite and > 0",
+                self.goal_radius
+            )));
         }
         if !(0.0..=1.0).contains(&self.shaping_gamma) {
-            return Err(format!("task.shaping_gamma = {} must lie in [0, 1]", self.shaping_gamma));
+            return Err(EnvError::InvalidConfig(format!(
+                "task.shaping_gamma = {} must lie in [0, 1]",
+                self.shaping_gamma
+            )));
         }
         if self.horizon == 0 {
-            return Err("task.horizon must be at least 1 step".into());
+            return Err(EnvError::InvalidConfig("task.horizon must be at least 1 step".into()));
         }
         Ok(())
     }
@@ -273,13 +279,13 @@ impl RobotNav {
         }
         config.integrator.validate()?;
         let plant = DiffDrive::new(config.plant)?;
-        let lidar = Lidar::new(config.lidar).map_err(config_error)?;
-        config.task.validate().map_err(config_error)?;
+        let lidar = Lidar::new(config.lidar)?;
+        config.task.validate()?;
         let radius = config.plant.radius;
         let source = match &config.map {
             MapChoice::Random => {
                 let generator = config.generator.clone().unwrap_or_default();
-                generator.validate().map_err(config_error)?;
+                generator.validate()?;
                 Source::Random(generator)
             }
             other => {

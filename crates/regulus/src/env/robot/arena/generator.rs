@@ -1,6 +1,7 @@
 //! The procedural layout generator (`map = "random"`).
 
 use super::{reachable, Arena, ArenaError, MapSpec, ObstacleSpec, Rect, Vec2};
+use crate::env::EnvError;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
@@ -56,25 +57,34 @@ pub struct Layout {
 
 impl GeneratorParams {
     /// Checks the settings.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), EnvError> {
         let range_ok = |r: Vec2| r.iter().all(|v| v.is_finite() && *v > 0.0) && r[0] <= r[1];
         if !self.size.iter().all(|s| s.is_finite() && *s > 0.0) {
-            return Err(format!("generator.size {:?} must be positive", self.size));
+            return Err(EnvError::InvalidConfig(format!("generator.size {:?} must be positive", self.size)));
         }
         if !(0.0..=1.0).contains(&self.circle_fraction) {
-            return Err(format!("generator.circle_fraction {} must lie in [0, 1]", self.circle_fraction));
+            return Err(EnvError::InvalidConfig(format!(
+                "generator.circle_fraction {} must lie in [0, 1]",
+                self.circle_fraction
+            )));
         }
         if !range_ok(self.circle_radius) || !range_ok(self.rect_side) {
-            return Err(
+            return Err(EnvError::InvalidConfig(
                 "generator.circle_radius and generator.rect_side must be [min, max] with 0 < min ≤ max"
                     .into(),
-            );
+            ));
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(format!("generator.clearance {} must be finite and ≥ 0", self.clearance));
+            return Err(EnvError::InvalidConfig(format!(
+                "generator.clearance {} must be finite and ≥ 0",
+                self.clearance
+            )));
         }
         if self.obstacles > 10_000 {
-            return Err(format!("generator.obstacles = {} is too many (at most 10000)", self.obstacles));
+            return Err(EnvError::InvalidConfig(format!(
+                "generator.obstacles = {} is too many (at most 10000)",
+                self.obstacles
+            )));
         }
         Ok(())
     }
