@@ -10,9 +10,11 @@
 #        OLD_BIN=PATH tools/same_runs.sh   the reference is that regulus binary
 #   OUT   where the runs go (default: out/same-runs; earlier runs there are removed)
 #
-# On-policy checkpoints (PPO) are compared section by section: their header and agent
-# sections must be identical; the third section held a one-slot replay buffer before the
-# learner split and is empty after it, so a difference there alone is reported, not failed.
+# Checkpoints of different format versions (version 2 added the whole-file checksum) are
+# compared section by section: header, agent and replay sections must be identical. The resume
+# leg is skipped, and says so, when the current build refuses the reference's format. On-policy
+# checkpoints (PPO): the third section held a one-slot replay buffer before the learner split
+# and is empty after it, so a difference there alone is reported, not failed.
 # Exit status 0 when everything matches, 1 otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -65,7 +67,15 @@ for run in "${RUNS[@]}"; do
     [ $side = new ] && bin=$NEW_BIN
     mkdir -p "$OUT/resumed-$side"
     cp -r "$OUT/half/$agent" "$OUT/resumed-$side/$agent"
-    "$bin" train --resume "$OUT/resumed-$side/$agent" --steps "$steps" --quiet 2>/dev/null
+    if ! "$bin" train --resume "$OUT/resumed-$side/$agent" --steps "$steps" --quiet 2>"$OUT/resume.err"; then
+      if grep -q "format version" "$OUT/resume.err"; then
+        echo "resume leg skipped for $agent: the $side build reads another checkpoint format"
+        : >"$OUT/resumed-$side/$agent/SKIPPED"
+      else
+        cat "$OUT/resume.err" >&2
+        exit 1
+      fi
+    fi
   done
 done
 
@@ -76,7 +86,8 @@ out = pathlib.Path(sys.argv[1])
 FILES = ["updates.csv", "evaluations.csv", "episodes.csv", "warnings.csv", "checkpoint.bin"]
 
 def sections(data):
-    """The checkpoint's header, agent and replay sections (magic, version, 3 × (u64 len, bytes))."""
+    """The checkpoint's preamble (magic, version) and its header, agent and replay sections
+    (3 × (u64 len, bytes)); a version 2 file's checksum after them is left out."""
     rest, parts = data[12:], []
     for _ in range(3):
         (n,) = struct.unpack("<Q", rest[:8])
@@ -88,6 +99,9 @@ failed = False
 for old_side, new_side in [("old", "new"), ("resumed-old", "resumed-new")]:
     for run in sorted((out / old_side).iterdir()):
         agent = run.name
+        if (out / new_side / agent / "SKIPPED").exists():
+            print(f"skipped {new_side}/{agent}: the builds read different checkpoint formats")
+            continue
         for name in FILES:
             a, b = run / name, out / new_side / agent / name
             if not a.exists() and not b.exists():
@@ -100,9 +114,14 @@ for old_side, new_side in [("old", "new"), ("resumed-old", "resumed-new")]:
             if x == y:
                 print(f"same    {new_side}/{agent}/{name} ({len(x)} bytes)")
                 continue
-            if name == "checkpoint.bin" and agent == "ppo":
+            if name == "checkpoint.bin":
                 (hx, sx), (hy, sy) = sections(x), sections(y)
-                if hx == hy and sx[:2] == sy[:2]:
+                if sx == sy:
+                    print(f"same    {new_side}/{agent}/{name}: every section "
+                          f"({sum(map(len, sx))} bytes; format version "
+                          f"{struct.unpack('<I', hx[8:])[0]} -> {struct.unpack('<I', hy[8:])[0]})")
+                    continue
+                if agent == "ppo" and sx[:2] == sy[:2]:
                     print(f"same    {new_side}/{agent}/{name}: header and agent sections "
                           f"({len(sx[0]) + len(sx[1])} bytes); replay section {len(sx[2])} -> {len(sy[2])} bytes")
                     continue

@@ -42,8 +42,38 @@ enum Command {
     Simulate(simulate::SimulateArgs),
 }
 
+/// Ctrl-C and SIGTERM ask the training loops to stop after their current step and write
+/// their checkpoints (the command then exits with 130); a second one aborts at once.
+fn stop_training_on_signals() {
+    let result = ctrlc::set_handler(|| {
+        if regulus::train::interrupt::stop_requested() {
+            eprintln!("\naborted");
+            std::process::exit(130);
+        }
+        regulus::train::interrupt::request_stop();
+        eprintln!("\nstopping: finishing this step and writing the checkpoint (Ctrl-C again aborts)");
+    });
+    if let Err(e) = result {
+        eprintln!("warning: Ctrl-C will kill training without a checkpoint ({e})");
+    }
+}
+
+/// Rust ignores SIGPIPE, so a closed pipe (`regulus solve … | head`) would make every later
+/// print panic; the default action ends the process quietly instead, as with other tools.
+fn die_quietly_on_closed_pipes() {
+    #[cfg(unix)]
+    // SAFETY: restoring a signal's default disposition, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() {
+    die_quietly_on_closed_pipes();
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Train(_) | Command::Reproduce(_)) {
+        stop_training_on_signals();
+    }
     let result = match &cli.command {
         Command::Envs(args) => envs::run(args),
         Command::Lqr(args) => lqr::run(args),
@@ -54,6 +84,13 @@ fn main() {
         Command::Train(args) => train::run(args),
         Command::Eval(args) => train::eval(args),
     };
+    if regulus::train::interrupt::stop_requested() {
+        // The command has said where it stopped and how to continue.
+        if let Err(err) = result {
+            eprintln!("{err:#}");
+        }
+        std::process::exit(130);
+    }
     if let Err(err) = result {
         eprintln!("error: {err:#}");
         std::process::exit(2);

@@ -139,6 +139,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if let Some(w) = &summary.q_overestimate {
         eprintln!("warning: {w} (recorded in {})", dir.join("warnings.csv").display());
     }
+    if summary.interrupted {
+        eprintln!(
+            "interrupted at step {}: the checkpoint and logs are written; continue with `regulus train --resume {}`",
+            summary.steps,
+            dir.display()
+        );
+    }
     Ok(())
 }
 

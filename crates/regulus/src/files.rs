@@ -55,3 +55,109 @@ fn sync_dir(path: &Path) -> io::Result<()> {
         Err(e) => Err(e),
     }
 }
+
+/// The lock file a directory's holder keeps open.
+pub const LOCK_FILE: &str = ".lock";
+
+/// An exclusive advisory lock on a directory, held until dropped: `DIR/.lock`, locked with
+/// the operating system's file lock (released even when the holder is killed) and holding the
+/// holder's process id for the message another process gets.
+#[derive(Debug)]
+pub struct DirLock {
+    _file: File,
+}
+
+/// Why a directory could not be locked.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    /// Another process holds it.
+    #[error(
+        "{} is in use by {}; wait for it to finish or stop it, then try again",
+        dir.display(),
+        holder.map_or("another process".to_string(), |pid| format!("process {pid}"))
+    )]
+    Held {
+        /// The directory.
+        dir: PathBuf,
+        /// The holder's process id, as it wrote it.
+        holder: Option<u32>,
+    },
+    /// The lock file could not be opened or written.
+    #[error("locking {}: {source}", dir.display())]
+    Io {
+        /// The directory.
+        dir: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+}
+
+impl DirLock {
+    /// Locks `dir` (which must exist) for this process, or says who holds it.
+    pub fn acquire(dir: &Path) -> Result<Self, LockError> {
+        let io = |source| LockError::Io { dir: dir.to_path_buf(), source };
+        let path = dir.join(LOCK_FILE);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(io)?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let holder = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse().ok());
+                return Err(LockError::Held { dir: dir.to_path_buf(), holder });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        file.set_len(0).map_err(io)?;
+        write!(file, "{}", std::process::id()).map_err(io)?;
+        Ok(Self { _file: file })
+    }
+}
+
+/// Removes the temporary siblings ([`temp_sibling`]) that interrupted writes left in `dir`.
+/// Call it only while holding the directory's [`DirLock`], so no live write is removed.
+pub fn remove_stale_temps(dir: &Path) -> io::Result<usize> {
+    let mut removed = 0;
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        if is_temp_sibling(name) && entry.file_type()?.is_file() {
+            std::fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// Whether `name` has the shape `.{name}.{pid}.tmp{.ext}` that [`temp_sibling`] gives.
+fn is_temp_sibling(name: &str) -> bool {
+    let Some(rest) = name.strip_prefix('.') else { return false };
+    let Some(at) = rest.rfind(".tmp") else { return false };
+    let (stem, after) = (&rest[..at], &rest[at + 4..]);
+    let ext_ok = after.is_empty() || after.starts_with('.');
+    let pid_ok = stem.rsplit_once('.').is_some_and(|(base, pid)| {
+        !base.is_empty() && !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit())
+    });
+    ext_ok && pid_ok
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_temp_siblings_are_taken_for_leftovers() {
+        let p = Path::new("/x/checkpoint.bin");
+        let temp = temp_sibling(p);
+        assert!(is_temp_sibling(temp.file_name().unwrap().to_str().unwrap()));
+        assert!(is_temp_sibling(".plot.png.123.tmp.png"));
+        for name in ["checkpoint.bin", ".lock", ".a.tmp", ".a.12x.tmp", "a.12.tmp", "..12.tmp", ".a.1.tmpx"] {
+            assert!(!is_temp_sibling(name), "{name}");
+        }
+    }
+}

@@ -19,6 +19,7 @@ pub mod control;
 pub mod env;
 pub mod files;
 pub mod mdp;
+pub mod memory;
 pub mod nn;
 pub mod plant;
 pub mod policy;

@@ -147,6 +147,9 @@ pub fn run_episodes(
     episodes: usize,
     first_seed: u64,
 ) -> Result<EpisodeResults, EnvError> {
+    // Each episode's return and length are kept.
+    crate::memory::check(episodes as u64, 16, || format!("{episodes} episodes' returns and lengths"))
+        .map_err(|e| EnvError::InvalidConfig(e.to_string()))?;
     let space = env.action_space().clone();
     let mut action = vec![0.0; space.dim()];
     let mut obs = Vec::new();

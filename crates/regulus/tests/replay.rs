@@ -25,7 +25,7 @@ fn transition(t: usize) -> ([f32; OBS], [f32; ACT], f32, [f32; OBS], bool) {
         [-tf, -tf - 0.5],
         tf * 0.25,
         [tf * 10.0 + 0.5, tf * 10.0 + 1.5, tf * 10.0 + 2.5],
-        t % 3 == 0,
+        t.is_multiple_of(3),
     )
 }
 

@@ -96,3 +96,48 @@ fn a_split_run_resumes_to_the_same_files_at_episode_ends_and_mid_episode() {
         straight_and_split("dqn", "CartPole-v1", dqn, split, 800);
     }
 }
+
+#[test]
+fn a_run_directory_in_use_is_refused_naming_its_holder_and_leftover_temp_files_go() {
+    let dir = scratch("locked");
+    run::start(&tiny("td3"), &dir, &mut quiet).unwrap();
+    let before = std::fs::read(dir.join("checkpoint.bin")).unwrap();
+    {
+        let _held = regulus::files::DirLock::acquire(&dir).unwrap();
+        let err = run::resume(&dir, Some(700), &mut quiet).unwrap_err().to_string();
+        let pid = std::process::id().to_string();
+        assert!(err.contains("in use by process") && err.contains(&pid), "{err}");
+        assert_eq!(
+            std::fs::read(dir.join("checkpoint.bin")).unwrap(),
+            before,
+            "the holder's run was written"
+        );
+    }
+    // An interrupted write's temporary file is removed once the lock is held again; other
+    // files stay.
+    let leftover = dir.join(".checkpoint.bin.4242.tmp");
+    std::fs::write(&leftover, b"half a checkpoint").unwrap();
+    std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
+    assert_eq!(run::resume(&dir, Some(700), &mut quiet).unwrap().steps, 700);
+    assert!(!leftover.exists());
+    assert!(dir.join("notes.txt").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_batch_larger_than_the_buffer_or_the_machine_is_refused() {
+    let mut config = tiny("td3");
+    config.loop_config.buffer_size = 10;
+    let err = run::start(&config, &scratch("big-batch"), &mut quiet).unwrap_err().to_string();
+    assert!(err.contains("td3.batch_size = 16 exceeds loop.buffer_size = 10"), "{err}");
+    let text = "env = \"Pendulum-v1\"\nagent = \"td3\"\n[loop]\nbuffer_size = 1000000\n[td3]\nbatch_size = 100000000000\n";
+    let err = TrainConfig::from_toml(text).unwrap_err().to_string();
+    assert!(
+        err.contains("td3.batch_size = 100000000000 needs") && err.contains("more than this machine"),
+        "{err}"
+    );
+    let text = "env = \"Pendulum-v1\"\nagent = \"td3\"\n[loop]\nbuffer_size = 4000000000\n";
+    let config = TrainConfig::from_toml(text).unwrap();
+    let err = run::start(&config, &scratch("big-buffer"), &mut quiet).unwrap_err().to_string();
+    assert!(err.contains("replay capacity 4000000000 is too large"), "{err}");
+}

@@ -18,6 +18,11 @@ pub(crate) fn network_and_discount(
     if batch_size == 0 {
         return Err(format!("{section}.batch_size must be at least 1"));
     }
+    // A lower bound of what a batch costs: the activations and gradients of every layer, in
+    // f32, for each sample. Enough to refuse a size that could only end in an abort.
+    let per_sample = 16 * (hidden.iter().fold(1u64, |s, &h| s.saturating_add(h as u64)));
+    crate::memory::check(batch_size as u64, per_sample, || format!("{section}.batch_size = {batch_size}"))
+        .map_err(|e| e.to_string())?;
     if !(0.0..=1.0).contains(&gamma) {
         return Err(format!("{section}.gamma = {gamma} must lie in [0, 1]"));
     }

@@ -306,7 +306,7 @@ impl OffPolicyAgent for Dqn {
         super::discounted_return_bound(reward_bound, self.config.gamma)
     }
     fn on_step(&mut self, step: u64) {
-        if step % self.config.target_update_interval == 0 {
+        if step.is_multiple_of(self.config.target_update_interval) {
             polyak_update(self.target.params_mut(), self.online.params(), self.config.tau as f32);
         }
     }

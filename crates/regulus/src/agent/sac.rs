@@ -466,7 +466,7 @@ impl OffPolicyAgent for Sac {
 
         // 7. Target step.
         self.updates += 1;
-        if self.updates % self.config.target_update_interval == 0 {
+        if self.updates.is_multiple_of(self.config.target_update_interval) {
             let tau = self.config.tau as f32;
             for c in self.critics.iter_mut() {
                 polyak_update(c.target.params_mut(), c.net.params(), tau);

@@ -658,7 +658,7 @@ impl Td3 {
 
         // 5. Delayed policy update (lines 28–30), SB3's counting: the d-th, 2d-th, … update.
         self.updates += 1;
-        if self.updates % self.config.policy_delay == 0 {
+        if self.updates.is_multiple_of(self.config.policy_delay) {
             // The critics are done with the batch and its priorities are handed back, so a
             // batch of the actor's own can take its place.
             if self.config.actor_batch == ActorBatch::Uniform {

@@ -293,6 +293,9 @@ fn learning_rate(rate: &LearningRate, episode: usize, visits: u32) -> f64 {
 }
 
 fn validate(mdp: &Mdp, config: &TabularConfig) -> Result<(), MdpError> {
+    // Each episode's return is kept.
+    crate::memory::check(config.episodes as u64, 8, || format!("{} episodes' returns", config.episodes))
+        .map_err(|e| MdpError::Problem(e.to_string()))?;
     let unit = |name: &'static str, value: f64, open_at_zero: bool| {
         let ok = value.is_finite() && value <= 1.0 && if open_at_zero { value > 0.0 } else { value >= 0.0 };
         if ok {

@@ -91,6 +91,10 @@ pub fn value_iteration(mdp: &Mdp, config: &ValueIterationConfig) -> Result<Value
     }
     let limit = config.sweeps.unwrap_or(config.max_iterations);
     let n = mdp.n_states();
+    if config.keep_history {
+        crate::memory::check(limit as u64, 8 * n as u64, || format!("the values of {limit} sweeps"))
+            .map_err(|e| MdpError::Problem(e.to_string()))?;
+    }
 
     // 1: V(s) = 0, as the slides' first table shows (the thesis's −∞ start would make the
     // iteration-k tables meaningless).
@@ -111,6 +115,12 @@ pub fn value_iteration(mdp: &Mdp, config: &ValueIterationConfig) -> Result<Value
             history.push(v.clone());
         }
         if config.sweeps.is_none() && delta < config.epsilon {
+            break;
+        }
+        // A sweep that changed nothing is a fixed point: every later sweep gives the same
+        // bits, so asking for any number of sweeps ends here, with the same result.
+        if delta == 0.0 && !config.keep_history {
+            iterations = limit;
             break;
         }
     }

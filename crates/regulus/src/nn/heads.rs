@@ -234,7 +234,7 @@ impl TanhGaussian {
 /// and per-row means (`batch × d`), into `out` (`batch × d`), row by row.
 pub fn diag_gaussian_sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng, out: &mut [f32]) {
     let d = log_std.len();
-    assert!(d > 0 && mean.len() % d == 0, "diag_gaussian_sample: mean is not batch × log_std.len()");
+    assert!(d > 0 && mean.len().is_multiple_of(d), "diag_gaussian_sample: mean is not batch × log_std.len()");
     assert_eq!(out.len(), mean.len(), "diag_gaussian_sample: out and mean differ in length");
     for (m, o) in mean.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
         for i in 0..d {
@@ -248,7 +248,10 @@ pub fn diag_gaussian_sample(mean: &[f32], log_std: &[f32], rng: &mut impl Rng, o
 /// means and actions `batch × d`, `log_std` of length `d`, into `out` (`batch`).
 pub fn diag_gaussian_log_prob(mean: &[f32], log_std: &[f32], actions: &[f32], out: &mut [f32]) {
     let d = log_std.len();
-    assert!(d > 0 && mean.len() % d == 0, "diag_gaussian_log_prob: mean is not batch × log_std.len()");
+    assert!(
+        d > 0 && mean.len().is_multiple_of(d),
+        "diag_gaussian_log_prob: mean is not batch × log_std.len()"
+    );
     assert_eq!(actions.len(), mean.len(), "diag_gaussian_log_prob: actions and mean differ in length");
     assert_eq!(out.len(), mean.len() / d, "diag_gaussian_log_prob: out is not batch");
     for ((m, a), o) in mean.chunks_exact(d).zip(actions.chunks_exact(d)).zip(out.iter_mut()) {
@@ -274,7 +277,7 @@ pub fn diag_gaussian_log_prob_backward(
 ) {
     let d = log_std.len();
     assert!(
-        d > 0 && mean.len() % d == 0,
+        d > 0 && mean.len().is_multiple_of(d),
         "diag_gaussian_log_prob_backward: mean is not batch × log_std.len()"
     );
     assert_eq!(

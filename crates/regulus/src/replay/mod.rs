@@ -269,8 +269,12 @@ pub enum ReplayError {
     /// Capacity 0.
     #[error("replay capacity must be at least 1 (e.g. 1000000)")]
     ZeroCapacity,
-    /// Capacity beyond what slot indices (`u32` in the rank order) can address.
-    #[error("replay capacity {capacity} is too large: at most {max} transitions")]
+    /// Capacity beyond what slot indices (`u32` in the rank order) can address, or whose
+    /// transitions would not fit in the machine's memory.
+    #[error(
+        "replay capacity {capacity} is too large: at most {max} transitions of this size fit in \
+         the slot index and this machine's memory"
+    )]
     CapacityTooLarge {
         /// The requested capacity.
         capacity: usize,

@@ -43,7 +43,8 @@ use rand_pcg::Pcg64Mcg;
 
 use super::storage::{
     check_dims, expect_header, read_exact, read_f64, read_f64s, read_u32s, read_u64, read_u64s, read_usize,
-    store_methods, write_f64, write_f64s, write_header, write_u32s, write_u64, write_u64s, Kind, Storage,
+    store_methods, write_f64, write_f64s, write_header, write_u32s, write_u64, write_u64s, zero_extended,
+    Kind, Storage,
 };
 use super::{Batch, PrioritizedConfig, ReplayBuffer, ReplayError, SumTree};
 
@@ -474,7 +475,7 @@ impl RankReplay {
         dirty.reserve_exact(capacity - n_dirty);
         let mut flags = vec![0u8; n];
         read_exact(r, &mut flags, "the rank flags")?;
-        flags.resize(capacity, 0);
+        let flags = zero_extended(flags, capacity);
 
         // The flags and the lists must agree exactly, or a rebuild would lose or repeat slots.
         let mut listed = vec![0u8; n];

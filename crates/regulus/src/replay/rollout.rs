@@ -30,7 +30,7 @@ pub fn compute_gae(
     returns: &mut [f32],
 ) {
     let n = rewards.len();
-    assert!(n_envs > 0 && n % n_envs == 0, "compute_gae: the rollout is not T × n_envs");
+    assert!(n_envs > 0 && n.is_multiple_of(n_envs), "compute_gae: the rollout is not T × n_envs");
     assert!(
         values.len() == n && dones.len() == n && advantages.len() == n && returns.len() == n,
         "compute_gae: rewards, values, dones, advantages and returns differ in length"

@@ -107,9 +107,10 @@ fn check_sizes(capacity: usize, obs_dim: usize, act_dim: usize) -> Result<(), Re
         return Err(ReplayError::ZeroDimension { what: "act_dim" });
     }
     // One row is 2·obs_dim + act_dim + 2 f32s; refuse sizes whose byte count overflows
-    // rather than wrapping into a small allocation.
+    // rather than wrapping into a small allocation, or that the machine cannot hold.
     let row = obs_dim.saturating_mul(2).saturating_add(act_dim).saturating_add(2);
-    let max = (isize::MAX as usize / 4 / row).min(MAX_CAPACITY);
+    let in_memory = usize::try_from(crate::memory::limit() / 4).unwrap_or(usize::MAX) / row;
+    let max = (isize::MAX as usize / 4 / row).min(MAX_CAPACITY).min(in_memory);
     if capacity > max {
         return Err(ReplayError::CapacityTooLarge { capacity, max });
     }
@@ -230,7 +231,8 @@ impl Storage {
             )));
         }
         // Read the stored rows before reserving the rest of the capacity, so a truncated or
-        // damaged file fails with memory in proportion to what it really holds.
+        // damaged file fails with memory in proportion to what it really holds; the rest is
+        // zeroed by the system and costs memory only as it fills.
         let obs = read_f32s(r, len * obs_dim, capacity * obs_dim, "the observations")?;
         let actions = read_f32s(r, len * act_dim, capacity * act_dim, "the actions")?;
         let rewards = read_f32s(r, len, capacity, "the rewards")?;
@@ -240,8 +242,7 @@ impl Storage {
         if let Some(b) = flags.iter().find(|&&b| b > 1) {
             return Err(ReplayError::Corrupt(format!("a terminated flag is {b}, not 0 or 1")));
         }
-        let mut terminated: Vec<f32> = flags.iter().map(|&b| b as f32).collect();
-        terminated.resize(capacity, 0.0);
+        let terminated = zero_extended(flags.iter().map(|&b| b as f32).collect(), capacity);
         Ok(Self { capacity, obs_dim, act_dim, len, pos, obs, actions, rewards, next_obs, terminated })
     }
 }
@@ -353,6 +354,18 @@ macro_rules! store_methods {
 }
 pub(crate) use store_methods;
 
+/// `prefix` followed by zeros up to `total` entries, in memory freshly zeroed by the system:
+/// its pages are mapped on first touch, so the unused rest of a large capacity costs no memory
+/// until it fills (as in [`Storage::new`]), whatever capacity a file claims.
+pub(crate) fn zero_extended<T: Copy + Default>(prefix: Vec<T>, total: usize) -> Vec<T> {
+    if total <= prefix.len() {
+        return prefix;
+    }
+    let mut out = vec![T::default(); total];
+    out[..prefix.len()].copy_from_slice(&prefix);
+    out
+}
+
 /// Generates a chunked reader of `n` little-endian values into a vector that is then grown to
 /// `total` (zero-filled), reserving only as the data arrives.
 macro_rules! chunked_reader {
@@ -374,8 +387,7 @@ macro_rules! chunked_reader {
                 );
                 left -= k;
             }
-            out.resize(total.max(n), <$t>::default());
-            Ok(out)
+            Ok(zero_extended(out, total))
         }
     };
 }

@@ -33,4 +33,8 @@ pub enum StudyError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// A stop was requested ([`crate::train::interrupt`]); every running job wrote its
+    /// checkpoint, and `--resume` continues them.
+    #[error("interrupted: every running job wrote a checkpoint; continue with --resume")]
+    Interrupted,
 }

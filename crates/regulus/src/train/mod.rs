@@ -11,6 +11,7 @@
 //! [`overrides`] applies `--set KEY=VALUE` to one.
 
 pub mod checkpoint;
+pub mod interrupt;
 pub mod metrics;
 pub mod off_policy;
 pub mod on_policy;
@@ -103,13 +104,16 @@ pub enum TrainError {
     #[error(transparent)]
     Env(#[from] EnvError),
     /// Reading or writing the run directory failed.
-    #[error("{context}: {source}")]
+    #[error("{context}: {error}")]
     Io {
         /// What was being done.
         context: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, so not also a `source` that error chains repeat).
+        error: std::io::Error,
     },
+    /// Another process is training in the run directory.
+    #[error(transparent)]
+    Locked(#[from] crate::files::LockError),
     /// A checkpoint could not be read.
     #[error("checkpoint {path}: {message}")]
     Checkpoint {
@@ -131,7 +135,7 @@ impl From<crate::agent::AgentError> for TrainError {
 /// Wraps an I/O error with what was being done.
 pub(crate) fn io_err(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> TrainError {
     let context = context.into();
-    move |source| TrainError::Io { context, source }
+    move |error| TrainError::Io { context, error }
 }
 
 /// Writes a whole file atomically ([`crate::files::write_atomic`]).
@@ -315,8 +319,10 @@ impl RunDir {
 /// Creates a run directory (it must not exist yet, or be empty), so no earlier run is lost.
 pub fn create_run_dir(path: &Path) -> Result<RunDir, TrainError> {
     if path.exists() {
-        let empty =
-            std::fs::read_dir(path).map_err(io_err(format!("reading {}", path.display())))?.next().is_none();
+        // A lock file alone is what a start that failed before writing anything leaves.
+        let empty = std::fs::read_dir(path)
+            .map_err(io_err(format!("reading {}", path.display())))?
+            .all(|e| e.is_ok_and(|e| e.file_name() == crate::files::LOCK_FILE));
         if !empty {
             return Err(TrainError::Config(format!(
                 "the run directory {} already exists and is not empty; choose a new --out, or continue it with --resume",

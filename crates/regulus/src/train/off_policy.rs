@@ -25,6 +25,7 @@
 //! generator never needs saving; checkpoints are taken at episode boundaries and hold the
 //! networks, optimizers, replay buffer, generator states and counters.
 
+use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations};
 use super::{LoopConfig, LoopState, OpenEpisode, Progress, QOverestimate, RunDir, TrainError, TrainSummary};
@@ -62,6 +63,8 @@ pub fn train(
     // The episode's reset seed and actions, kept so that a checkpoint mid-episode can be resumed.
     let capacity = env.max_episode_steps().unwrap_or(0) * space.dim();
     let mut episode = Episode { seed: 0, actions: Vec::with_capacity(capacity) };
+    // Whether an episode has been reset and not yet finished: what a checkpoint must replay.
+    let mut episode_open = true;
     let (mut episode_return, mut episode_len) = match state.open_episode.take() {
         Some(open) => continue_episode(env, &space, &open, &mut episode, &mut obs)?,
         None => {
@@ -96,7 +99,10 @@ pub fn train(
         obs.copy_from_slice(&next_obs);
         agent.on_step(state.step);
         // 3. Learn.
-        if state.step > config.learning_starts && state.step % config.train_freq == 0 && !replay.is_empty() {
+        if state.step > config.learning_starts
+            && state.step.is_multiple_of(config.train_freq)
+            && !replay.is_empty()
+        {
             for _ in 0..config.gradient_steps {
                 let stats = agent.update(replay, &mut state.rng);
                 state.updates += 1;
@@ -108,6 +114,7 @@ pub fn train(
         evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
         // 5. End the episode.
         if terminated || truncated {
+            episode_open = false;
             state.episodes += 1;
             let record = EpisodeRecord {
                 step: state.step,
@@ -137,10 +144,17 @@ pub fn train(
             // so its reset seed is drawn there and only once.
             if !state.is_done(config) {
                 reset(env, agent, state, &mut obs, &mut episode)?;
+                episode_open = true;
             }
         }
+        // 6. A stop request (Ctrl-C) ends the run here, mid-episode or not; the final
+        //    checkpoint below records where.
+        if interrupt::stop_requested() {
+            interrupted = true;
+            break;
+        }
     }
-    if episode_len > 0 && !interrupted {
+    if episode_open {
         state.open_episode = Some(OpenEpisode {
             seed: episode.seed,
             actions: episode.actions.iter().map(|a| a.to_bits()).collect(),
@@ -193,7 +207,7 @@ fn continue_episode(
     obs: &mut Vec<f32>,
 ) -> Result<(f64, u64), TrainError> {
     let dim = space.dim();
-    if dim == 0 || open.actions.len() % dim != 0 {
+    if dim == 0 || !open.actions.len().is_multiple_of(dim) {
         return Err(TrainError::Config(format!(
             "the checkpoint's open episode holds {} action values, not a multiple of the action dimension {dim}",
             open.actions.len()

@@ -35,6 +35,7 @@
 //! where it stopped (its resume starts new episodes there). Likewise the final checkpoint:
 //! continuing a finished run with more steps restarts the episodes at that point.
 
+use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations};
 use super::{LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary};
@@ -90,7 +91,9 @@ pub fn train(
         log.as_mut().map(|l| l.update(&record)).transpose()?;
         // 4. Evaluate.
         evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
-        if progress(&shared::progress(config, state, collector.last_return)).is_break() {
+        if progress(&shared::progress(config, state, collector.last_return)).is_break()
+            || interrupt::stop_requested()
+        {
             interrupted = true;
             break;
         }

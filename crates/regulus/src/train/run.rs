@@ -22,6 +22,7 @@ use crate::agent::{Agent, OffPolicyAgent, OnPolicyAgent};
 use crate::env::wrappers::DiscretizeActions;
 use crate::env::VecEnv;
 use crate::env::{make_with_config, Env, Space};
+use crate::files::{self, DirLock};
 use crate::policy::Policy;
 use crate::replay::PrioritizedConfig;
 use crate::replay::ReplayConfig;
@@ -256,10 +257,27 @@ impl TrainConfig {
         toml::to_string(self).expect("a TrainConfig always serializes")
     }
 
-    /// Checks the loop's and the agent's settings.
+    /// Checks the loop's and the agent's settings, and that an off-policy agent's batch can
+    /// be drawn from the replay buffer.
     pub fn validate(&self) -> Result<(), TrainError> {
         self.loop_config.validate()?;
-        self.agent.validate()
+        self.agent.validate()?;
+        let batch = match &self.agent {
+            AgentConfig::Dqn(c) => Some(c.batch_size),
+            AgentConfig::Ddpg(c) | AgentConfig::DdpgPer(c) => Some(c.batch_size),
+            AgentConfig::Td3(c) => Some(c.batch_size),
+            AgentConfig::Sac(c) => Some(c.batch_size),
+            AgentConfig::Ppo(_) => None,
+        };
+        match batch {
+            Some(batch) if batch > self.loop_config.buffer_size => Err(TrainError::Config(format!(
+                "{}.batch_size = {batch} exceeds loop.buffer_size = {}: a batch is drawn from the \
+                 replay buffer, so make the batch smaller or the buffer larger",
+                self.agent.section(),
+                self.loop_config.buffer_size
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// The seed of the agent's own generator, derived from the run's seed (the loop's
@@ -385,6 +403,8 @@ struct Run {
     replay: Option<Box<dyn crate::replay::ReplayBuffer>>,
     state: LoopState,
     dir: RunDir,
+    /// Held while the run trains, so that a second process cannot write the same directory.
+    _lock: DirLock,
 }
 
 impl Run {
@@ -449,9 +469,17 @@ pub fn start(
         Learner::OnPolicy(_) => None,
     };
     let dir = create_run_dir(out)?;
+    let lock = DirLock::acquire(&dir.path)?;
+    // Another process may have started a run here between the emptiness check and the lock.
+    if dir.config().exists() {
+        return Err(TrainError::Config(format!(
+            "the run directory {} already holds a run; choose a new --out, or continue it with --resume",
+            dir.path.display()
+        )));
+    }
     write_file(&dir.config(), config.to_toml().as_bytes())?;
     let state = LoopState::new(config.seed);
-    Run { config: config.clone(), learner, replay, state, dir }.train(progress)
+    Run { config: config.clone(), learner, replay, state, dir, _lock: lock }.train(progress)
 }
 
 /// Reads the resolved config of a run directory.
@@ -473,6 +501,8 @@ pub fn resume(
     progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainSummary, TrainError> {
     let mut config = read_config(dir)?;
+    let lock = DirLock::acquire(dir)?;
+    files::remove_stale_temps(dir).map_err(io_err(format!("cleaning up {}", dir.display())))?;
     if let Some(steps) = total_steps {
         config.loop_config.total_steps = steps;
         // Checked before anything is written, so a bad request leaves the run as it was.
@@ -496,7 +526,7 @@ pub fn resume(
         state.stopped = false;
         write_file(&dir.config(), config.to_toml().as_bytes())?;
     }
-    Run { config, learner, replay: restored.replay, state, dir }.train(progress)
+    Run { config, learner, replay: restored.replay, state, dir, _lock: lock }.train(progress)
 }
 
 /// A trained run loaded back: its deterministic policy, an env like the one it trained on,

@@ -67,6 +67,9 @@ fn train_one(config: &TrainConfig, dir: &Path, resume: bool) -> Result<(bool, Op
             )));
         }
         let summary = run::resume(dir, None, &mut quiet)?;
+        if summary.interrupted {
+            return Err(StudyError::Interrupted);
+        }
         return Ok((true, summary.last_eval));
     }
     if dir.exists() {
@@ -77,6 +80,9 @@ fn train_one(config: &TrainConfig, dir: &Path, resume: bool) -> Result<(bool, Op
         })?;
     }
     let summary = run::start(config, dir, &mut quiet)?;
+    if summary.interrupted {
+        return Err(StudyError::Interrupted);
+    }
     Ok((false, summary.last_eval))
 }
 
@@ -110,7 +116,7 @@ pub fn train_jobs(
     pool.scope(|scope| {
         for _ in 0..workers.max(1) {
             scope.spawn(|_| loop {
-                if failed.load(Ordering::SeqCst) {
+                if failed.load(Ordering::SeqCst) || crate::train::interrupt::stop_requested() {
                     break;
                 }
                 let k = next.fetch_add(1, Ordering::SeqCst);
@@ -138,6 +144,9 @@ pub fn train_jobs(
     });
     let results: Vec<Option<Result<PathBuf, StudyError>>> =
         results.into_iter().map(|m| m.into_inner().expect("no worker panicked")).collect();
+    if crate::train::interrupt::stop_requested() {
+        return Err(StudyError::Interrupted);
+    }
     let mut dirs = Vec::with_capacity(total);
     for r in results {
         match r {
