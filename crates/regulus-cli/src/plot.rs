@@ -55,6 +55,8 @@ pub fn panels(path: &Path, title: &str, x_label: &str, panels: &[Panel<'_>]) -> 
 pub fn draw_figure(path: &Path, fig: &Figure) -> Result<()> {
     register_font();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let path = &regulus::files::destination(path)
+        .with_context(|| format!("cannot write the plot to {}", path.display()))?;
     let temp = regulus::files::temp_sibling(path);
     let height = 60 + 220 * fig.panels.len() as u32;
     match ext.as_deref() {

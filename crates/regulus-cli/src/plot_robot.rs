@@ -93,6 +93,8 @@ impl Picture {
 fn render(path: &Path, picture: &Picture) -> Result<()> {
     register_font();
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let path = &regulus::files::destination(path)
+        .with_context(|| format!("cannot write the plot to {}", path.display()))?;
     let temp = regulus::files::temp_sibling(path);
     let size = picture.size();
     match ext.as_deref() {

@@ -40,7 +40,7 @@ pub struct SimulateArgs {
     /// TOML file with env overrides (`dt`, `integrator`, `[plant]`, `[task]`).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Write the trajectory here as CSV.
+    /// Write the trajectory here as CSV (`-`: to standard output).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Draw the states and the action over time (PNG or SVG, by extension).
@@ -138,9 +138,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let options = ResetOptions { state: args.init.clone() };
     let trajectory = rollout(env.as_mut(), policy.as_mut(), steps, Some(args.seed), &options)?;
     if let Some(path) = &args.out {
-        regulus::files::write_atomic(path, trajectory_csv(env.as_ref(), &trajectory).as_bytes())
-            .with_context(|| format!("could not write {} (is its directory writable?)", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        let csv = trajectory_csv(env.as_ref(), &trajectory);
+        if path.as_os_str() == "-" {
+            use std::io::Write;
+            std::io::stdout()
+                .write_all(csv.as_bytes())
+                .context("could not write the trajectory to stdout")?;
+        } else {
+            regulus::files::write_atomic(path, csv.as_bytes())
+                .with_context(|| format!("could not write {}", path.display()))?;
+            eprintln!("wrote {}", path.display());
+        }
     }
     if let Some(path) = &args.plot {
         let title = format!("{} — policy {}", args.env, policy.name());
@@ -158,7 +166,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     let last = trajectory.steps.last();
-    println!(
+    let summary = format!(
         "{}: {} steps, total reward {:.4}, {}",
         args.env,
         trajectory.steps.len(),
@@ -169,5 +177,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             _ => "stopped at --steps",
         }
     );
+    // With the trajectory on standard output, the summary goes beside it, not into it.
+    if args.out.as_ref().is_some_and(|p| p.as_os_str() == "-") {
+        eprintln!("{summary}");
+    } else {
+        println!("{summary}");
+    }
     Ok(())
 }

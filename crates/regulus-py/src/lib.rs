@@ -73,6 +73,8 @@ fn read_action(space: &Space, action: &Bound<'_, PyAny>, buffer: &mut Vec<f64>) 
 struct Env {
     inner: Box<dyn regulus::env::Env>,
     action: Vec<f64>,
+    /// The last step ended the episode and no reset has come since.
+    ended: bool,
 }
 
 #[pymethods]
@@ -82,7 +84,7 @@ impl Env {
     #[pyo3(signature = (id, config = ""))]
     fn new(id: &str, config: &str) -> PyResult<Self> {
         let inner = make_with_config(id, config).map_err(value_error)?;
-        Ok(Self { inner, action: Vec::new() })
+        Ok(Self { inner, action: Vec::new(), ended: false })
     }
 
     /// ("box", low, high) or ("discrete", n).
@@ -104,6 +106,7 @@ impl Env {
         state: Option<Vec<f64>>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let (obs, _) = self.inner.reset(seed, &ResetOptions { state }).map_err(value_error)?;
+        self.ended = false;
         Ok(PyArray1::from_iter(py, obs.iter().map(|&v| v as f32)))
     }
 
@@ -114,9 +117,19 @@ impl Env {
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, f64, usize)> {
+        if self.ended {
+            // As Gymnasium's PassiveEnvChecker: the plant goes on, but the episode is over.
+            PyErr::warn(
+                py,
+                &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+                c"step() called after the episode ended (terminated or truncated); call reset() to start a new one",
+                1,
+            )?;
+        }
         let space = self.inner.action_space().clone();
         read_action(&space, action, &mut self.action)?;
         let s = self.inner.step(to_env_action(&space, &self.action)).map_err(value_error)?;
+        self.ended = s.terminated || s.truncated;
         let obs = PyArray1::from_iter(py, s.obs.iter().map(|&v| v as f32));
         Ok((obs, s.reward, s.terminated, s.truncated, s.info.cost, s.info.elapsed_steps))
     }
@@ -316,11 +329,18 @@ fn train(
     use regulus::train::{overrides::resolve_config, run};
     let config = resolve_config(Some(config), env_id, agent, &[]).map_err(value_error)?;
     let out = std::path::PathBuf::from(out);
+    // An exception from the callback, or a KeyboardInterrupt, stops the run (which writes its
+    // checkpoint) and is raised once training has returned.
+    let mut raised: Option<PyErr> = None;
     let summary = py
         .allow_threads(|| {
             let mut progress = |p: &regulus::train::Progress| {
-                let Some(cb) = &callback else { return ControlFlow::Continue(()) };
                 Python::with_gil(|py| {
+                    if let Err(e) = py.check_signals() {
+                        raised = Some(e);
+                        return ControlFlow::Break(());
+                    }
+                    let Some(cb) = &callback else { return ControlFlow::Continue(()) };
                     let d = PyDict::new(py);
                     let _ = d.set_item("step", p.step);
                     let _ = d.set_item("episodes", p.episodes);
@@ -330,7 +350,7 @@ fn train(
                         Ok(r) if r.bind(py).extract::<bool>().ok() == Some(false) => ControlFlow::Break(()),
                         Ok(_) => ControlFlow::Continue(()),
                         Err(e) => {
-                            e.print(py);
+                            raised = Some(e);
                             ControlFlow::Break(())
                         }
                     }
@@ -339,6 +359,9 @@ fn train(
             run::start(&config, &out, &mut progress)
         })
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    if let Some(e) = raised {
+        return Err(e);
+    }
     let d = PyDict::new(py);
     d.set_item("steps", summary.steps)?;
     d.set_item("episodes", summary.episodes)?;
@@ -361,6 +384,12 @@ struct Policy {
 impl Policy {
     /// The deterministic action for `obs` (an int for discrete actions, else a float64 array).
     fn predict(&mut self, py: Python<'_>, obs: Vec<f64>) -> PyResult<PyObject> {
+        if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+            return Err(value_error(format!(
+                "observation element {i} is {}: a policy acts on finite numbers only",
+                obs[i]
+            )));
+        }
         self.policy.act(&obs, &[], &mut self.action).map_err(value_error)?;
         Ok(match self.space {
             Space::Discrete { .. } => (self.action[0] as usize).into_pyobject(py)?.into_any().unbind(),

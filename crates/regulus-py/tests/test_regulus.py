@@ -44,7 +44,10 @@ def test_same_seed_same_episode():
         obs, _ = env.reset(seed=seed)
         out = [obs]
         for _ in range(20):
-            out.append(env.step(np.array([0.3], dtype=np.float32))[0])
+            obs, _, terminated, truncated, _ = env.step(np.array([0.3], dtype=np.float32))
+            out.append(obs)
+            if terminated or truncated:
+                break
         return np.array(out)
 
     assert np.array_equal(run(1), run(1))
@@ -144,3 +147,52 @@ def test_train_load_and_predict(tmp_path):
     stopped = regulus.train("CartPole-v1", "dqn", str(tmp_path / "run2"),
                             config="[loop]\ntotal_steps = 3000\neval_every = 0\n", callback=lambda m: False)
     assert stopped["steps"] < 3000
+
+
+def test_a_callbacks_exception_stops_the_run_and_is_raised(tmp_path):
+    def boom(m):
+        raise ZeroDivisionError("from the callback")
+
+    with pytest.raises(ZeroDivisionError, match="from the callback"):
+        regulus.train("CartPole-v1", "dqn", str(tmp_path / "run"),
+                      config="[loop]\ntotal_steps = 3000\neval_every = 0\n", callback=boom)
+    # The run stopped at its first episode and wrote its checkpoint.
+    assert (tmp_path / "run" / "checkpoint.bin").exists()
+
+
+def test_ctrl_c_stops_training_with_a_checkpoint_and_raises_keyboard_interrupt(tmp_path):
+    import _thread
+    import threading
+
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            regulus.train("CartPole-v1", "dqn", str(tmp_path / "run"),
+                          config="[loop]\ntotal_steps = 100000000\neval_every = 0\n")
+    finally:
+        timer.cancel()
+    assert (tmp_path / "run" / "checkpoint.bin").exists()
+
+
+def test_predict_refuses_non_finite_observations(tmp_path):
+    summary = regulus.train("CartPole-v1", "dqn", str(tmp_path / "run"),
+                            config="[loop]\ntotal_steps = 600\nlearning_starts = 100\neval_every = 0\n")
+    policy = regulus.load(summary["run_dir"])
+    for bad in (float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="finite"):
+            policy.predict([0.0, bad, 0.0, 0.0])
+
+
+def test_stepping_after_the_episode_ended_warns_as_gymnasium_does():
+    env = regulus._core.Env("CartPole-v1")
+    env.reset(seed=0)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, _, _ = env.step(0)
+    with pytest.warns(UserWarning, match="call reset"):
+        env.step(0)
+    env.reset(seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.step(0)

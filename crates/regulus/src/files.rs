@@ -19,7 +19,7 @@ pub fn temp_sibling(path: &Path) -> PathBuf {
 
 /// Moves a finished temporary file into place: syncs it, renames it over `path` and syncs
 /// the directory so the rename itself survives a crash. On failure the temporary file is
-/// removed and `path` is untouched.
+/// removed and `path` is untouched. `path` is a [`destination`] and `temp` its sibling.
 pub fn commit(temp: &Path, path: &Path) -> io::Result<()> {
     let result = (|| {
         File::open(temp)?.sync_all()?;
@@ -32,8 +32,47 @@ pub fn commit(temp: &Path, path: &Path) -> io::Result<()> {
     result
 }
 
-/// Writes `contents` to `path` atomically (see the module docs).
+/// Where a write to `path` must go: `path` itself when it is a regular file or nothing yet;
+/// the final target when it is a symbolic link (so that the link stays and its target is
+/// replaced). Anything else (a directory, a FIFO, a device, a socket) is refused: a file
+/// written whole and renamed into place would replace it, or a reader on it would hang.
+pub fn destination(path: &Path) -> io::Result<PathBuf> {
+    let mut path = path.to_path_buf();
+    // Follows a chain of links, as the operating system would, up to its own limit of 40.
+    for _ in 0..40 {
+        let meta = match std::fs::symlink_metadata(&path) {
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(path),
+            other => other?,
+        };
+        let kind = meta.file_type();
+        if kind.is_file() {
+            return Ok(path);
+        }
+        if !kind.is_symlink() {
+            let what =
+                if kind.is_dir() { "a directory" } else { "not a regular file (a FIFO, device or socket)" };
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!(
+                    "{} is {what}: regulus writes a file whole and moves it into place, so give the \
+                     path of a file (or `-` for standard output where the option allows it)",
+                    path.display()
+                ),
+            ));
+        }
+        let target = std::fs::read_link(&path)?;
+        path = match path.parent() {
+            Some(dir) if target.is_relative() => dir.join(target),
+            _ => target,
+        };
+    }
+    Err(io::Error::new(io::ErrorKind::InvalidInput, "too many levels of symbolic links"))
+}
+
+/// Writes `contents` to `path` atomically (see the module docs), through a symbolic link to
+/// its target, and never over anything but a regular file ([`destination`]).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let path = &destination(path)?;
     let temp = temp_sibling(path);
     let written = File::create(&temp).and_then(|mut f| f.write_all(contents));
     if let Err(e) = written {

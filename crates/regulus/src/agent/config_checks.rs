@@ -23,6 +23,12 @@ pub(crate) fn network_and_discount(
     let per_sample = 16 * (hidden.iter().fold(1u64, |s, &h| s.saturating_add(h as u64)));
     crate::memory::check(batch_size as u64, per_sample, || format!("{section}.batch_size = {batch_size}"))
         .map_err(|e| e.to_string())?;
+    // The weights between hidden layers, each kept four times (parameters, gradients and
+    // Adam's two moments) in f32.
+    let weights =
+        hidden.windows(2).fold(0u64, |s, w| s.saturating_add((w[0] as u64).saturating_mul(w[1] as u64)));
+    crate::memory::check(weights, 16, || format!("{section}.hidden = {hidden:?}"))
+        .map_err(|e| e.to_string())?;
     if !(0.0..=1.0).contains(&gamma) {
         return Err(format!("{section}.gamma = {gamma} must lie in [0, 1]"));
     }

@@ -126,6 +126,18 @@ impl PpoConfig {
         if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 {
             return Err("ppo.n_envs, n_steps and n_epochs must each be at least 1".into());
         }
+        // A rollout keeps n_steps × n_envs samples of about ten f32 values each at least, and
+        // every copy of the env is built.
+        let samples = (self.n_steps as u64).saturating_mul(self.n_envs as u64);
+        crate::memory::check(samples, 40, || {
+            format!("ppo.n_steps × ppo.n_envs = {} × {}", self.n_steps, self.n_envs)
+        })
+        .map_err(|e| AgentError::from(e.to_string()))?;
+        if self.n_envs > 4096 {
+            return Err(
+                format!("ppo.n_envs = {} copies of the env are too many: at most 4096", self.n_envs).into()
+            );
+        }
         if self.normalize_advantage && self.n_envs * self.n_steps < 2 {
             return Err("ppo: advantage normalization needs n_steps × n_envs ≥ 2".into());
         }

@@ -284,8 +284,10 @@ impl Td3Config {
                 self.batch_size
             ).into());
         }
-        if self.n_critics == 0 {
-            return Err(format!("{section}.n_critics must be at least 1 (TD3 uses 2)").into());
+        if self.n_critics == 0 || self.n_critics > 64 {
+            return Err(
+                format!("{section}.n_critics = {} must lie in 1..=64 (TD3 uses 2)", self.n_critics).into()
+            );
         }
         if self.max_grad_norm.is_some_and(|m| m.is_nan() || m <= 0.0) {
             return Err(format!("{section}.max_grad_norm must be > 0 (leave it out for no clipping)").into());

@@ -104,6 +104,9 @@ pub enum EnvError {
     /// The simulation failed.
     #[error("simulation failed: {0}")]
     Integration(#[from] IntegrationError),
+    /// A step produced a value that is not a finite number.
+    #[error("{0}")]
+    NonFinite(String),
 }
 
 /// An environment with Gymnasium semantics.

@@ -257,6 +257,14 @@ impl Env for PlantEnv {
         self.elapsed += 1;
         deviation_from(&self.equilibrium, self.plant.states(), &self.state, &mut self.deviation);
         let cost = self.task.cost_of_deviation(&self.deviation, &self.equilibrium.action, &self.action);
+        if !cost.is_finite() {
+            self.ready = false;
+            return Err(EnvError::NonFinite(format!(
+                "{}: the cost of step {} is {cost}, at the state {:?}: the state is too large for \
+                 the quadratic cost; start from a smaller state",
+                self.id, self.elapsed, self.state
+            )));
+        }
         let terminated = self.deviation.iter().zip(&self.task.limits).any(|(d, l)| d.abs() > *l);
         self.write_observation();
         Ok(Step {

@@ -208,15 +208,16 @@ impl DiscretizeActions {
         if low.iter().chain(&high).any(|b| !b.is_finite()) {
             return Err(EnvError::InvalidConfig("the action space must be bounded to discretize it".into()));
         }
+        // Checked before the levels are built: k itself sets their size.
+        let dim = low.len();
+        let n = u32::try_from(dim).ok().and_then(|d| k.checked_pow(d)).filter(|n| *n <= 1 << 20).ok_or_else(
+            || EnvError::InvalidConfig(format!("{k}^{dim} discrete actions are too many (at most 2^20)")),
+        )?;
         let levels: Vec<Vec<f64>> = low
             .iter()
             .zip(&high)
             .map(|(lo, hi)| (0..k).map(|i| lo + (hi - lo) * i as f64 / (k - 1) as f64).collect())
             .collect();
-        let n = k.checked_pow(levels.len() as u32).filter(|n| *n <= 1 << 20).ok_or_else(|| {
-            EnvError::InvalidConfig(format!("{k}^{} discrete actions are too many", levels.len()))
-        })?;
-        let dim = levels.len();
         Ok(Self { inner, levels, space: Space::Discrete { n }, buffer: vec![0.0; dim] })
     }
 

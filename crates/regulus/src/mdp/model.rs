@@ -128,6 +128,7 @@ impl Mdp {
             mdp.state_names.push(spec.name);
             mdp.terminal.push(spec.terminal);
         }
+        mdp.check_value_range()?;
         Ok(mdp)
     }
 
@@ -135,7 +136,24 @@ impl Mdp {
     pub fn with_gamma(mut self, gamma: f64) -> Result<Self, MdpError> {
         check_gamma(gamma)?;
         self.gamma = gamma;
+        self.check_value_range()?;
         Ok(self)
+    }
+
+    /// Refuses rewards whose values |V| ≤ max|r| / (1 − γ) could overflow f64: the solvers
+    /// would report ±∞ (or, summing ∞ − ∞, NaN) as a converged answer. The margin of 2⁻¹⁰
+    /// below f64's largest value leaves room for the sums inside a Bellman backup.
+    fn check_value_range(&self) -> Result<(), MdpError> {
+        let largest = self.reward.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+        let bound = largest / (1.0 - self.gamma);
+        if bound.is_finite() && bound <= f64::MAX / 1024.0 {
+            return Ok(());
+        }
+        Err(MdpError::Problem(format!(
+            "rewards as large as {largest:e} with γ = {} allow values up to {bound:e}, beyond what a \
+             64-bit float holds (about 1.8e308); scale the rewards down",
+            self.gamma
+        )))
     }
 
     /// The same MDP with a start state, used by the tabular learners (without exploring
