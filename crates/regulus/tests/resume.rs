@@ -95,6 +95,16 @@ fn a_split_run_resumes_to_the_same_files_at_episode_ends_and_mid_episode() {
     for split in [333, 517] {
         straight_and_split("dqn", "CartPole-v1", dqn, split, 800);
     }
+    // Every other off-policy agent, at an episode end and inside an episode.
+    for (agent, section) in [
+        ("sac", "[sac]\nhidden = [16]\nbatch_size = 16\n"),
+        ("ddpg", "[ddpg]\nhidden = [16]\nbatch_size = 16\n"),
+        ("ddpg-per", "[ddpg]\nhidden = [16]\nbatch_size = 16\n[replay]\nkind = \"rank\"\n"),
+    ] {
+        for split in [400, 333] {
+            straight_and_split(agent, "Pendulum-v1", section, split, 600);
+        }
+    }
 }
 
 #[test]
