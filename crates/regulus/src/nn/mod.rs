@@ -44,6 +44,7 @@
 //! ```
 
 mod adam;
+mod categorical;
 mod error;
 mod heads;
 mod init;
@@ -51,10 +52,15 @@ mod loss;
 mod matmul;
 mod mlp;
 mod norm;
+mod rmsprop;
 mod serialize;
 mod update;
 
 pub use adam::{Adam, AdamConfig};
+pub use categorical::{
+    categorical_backward, categorical_entropy, categorical_log_prob, categorical_log_probs,
+    categorical_sample,
+};
 pub use error::NnError;
 pub use heads::{
     diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward, diag_gaussian_sample,
@@ -63,5 +69,6 @@ pub use heads::{
 pub use init::orthogonal_init;
 pub use loss::{huber, mse};
 pub use mlp::{Activation, Cache, LayerInfo, Mlp, MlpSpec};
+pub use rmsprop::{Rmsprop, RmspropConfig};
 pub use serialize::{load, load_from, save, save_to, FORMAT_VERSION, MAGIC};
 pub use update::{clip_grad_norm, clip_grad_norm_many, polyak_update};
