@@ -10,14 +10,12 @@
 Run from the repository root with a Python that has torch (the CI venv does):
 ``python tools/make_nn_fixtures.py``; it writes tests/fixtures/nn/.
 """
-import json
-import os
 import sys
 
 import torch
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-OUT = os.path.join(ROOT, "tests", "fixtures", "nn")
+from fixture_files import dump
+
 SEED = 20261217
 
 
@@ -75,20 +73,11 @@ def categorical_cases():
     return cases
 
 
-def dump(name, obj):
-    path = os.path.join(OUT, name)
-    with open(path, "w") as f:
-        json.dump(obj, f, indent=1)
-        f.write("\n")
-    print(f"wrote {os.path.relpath(path, ROOT)}")
-
-
 def main():
-    os.makedirs(OUT, exist_ok=True)
     torch.set_num_threads(1)
     meta = {"generator": "tools/make_nn_fixtures.py", "torch": torch.__version__, "seed": SEED}
-    dump("rmsprop.json", {"meta": meta, "cases": rmsprop_cases()})
-    dump("categorical.json", {"meta": meta, "cases": categorical_cases()})
+    dump("nn", "rmsprop.json", {"meta": meta, "cases": rmsprop_cases()})
+    dump("nn", "categorical.json", {"meta": meta, "cases": categorical_cases()})
     return 0
 
 

@@ -23,9 +23,7 @@ Angle convention (crates/regulus/src/lib.rs): theta = 0 is upright.
 """
 
 import decimal
-import json
 import math
-import os
 import sys
 
 import numpy as np
@@ -33,8 +31,8 @@ import scipy
 import scipy.linalg as sla
 import scipy.signal
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-OUT = os.path.join(ROOT, "tests", "fixtures", "riccati")
+from fixture_files import dump
+
 DT = 0.025
 SEED = 20250611
 
@@ -302,16 +300,7 @@ def expm_cases(rng):
     return cases
 
 
-def dump(name, obj):
-    path = os.path.join(OUT, name)
-    with open(path, "w") as f:
-        json.dump(obj, f, indent=1)
-        f.write("\n")
-    print(f"wrote {os.path.relpath(path, ROOT)}")
-
-
 def main():
-    os.makedirs(OUT, exist_ok=True)
     rng = np.random.default_rng(SEED)
     meta = {
         "generator": "tools/make_riccati_fixtures.py",
@@ -319,9 +308,9 @@ def main():
         "scipy": scipy.__version__,
         "seed": SEED,
     }
-    dump("random.json", {"meta": meta, "cases": random_cases(rng)})
-    dump("balance.json", {"meta": meta, **balance_cases()})
-    dump("expm.json", {"meta": meta, "cases": expm_cases(rng)})
+    dump("riccati", "random.json", {"meta": meta, "cases": random_cases(rng)})
+    dump("riccati", "balance.json", {"meta": meta, **balance_cases()})
+    dump("riccati", "expm.json", {"meta": meta, "cases": expm_cases(rng)})
     return 0
 
 
