@@ -27,6 +27,14 @@ fn space_json(space: &Space) -> Value {
 }
 
 /// Runs `regulus envs`.
+/// A space's kind and size: the table stays readable; `--json` has every bound.
+fn shape(space: &Space) -> String {
+    match space {
+        Space::Box { low, .. } => format!("Box({})", low.len()),
+        Space::Discrete { n } => format!("Discrete({n})"),
+    }
+}
+
 pub fn run(args: &EnvsArgs) -> Result<()> {
     let mut rows = Vec::new();
     for spec in registered() {
@@ -51,19 +59,37 @@ pub fn run(args: &EnvsArgs) -> Result<()> {
             .collect();
         println!("{}", serde_json::to_string_pretty(&list)?);
     } else {
-        println!(
-            "{:<18} {:>7} {:>6}  {:<24} {:<16} description",
-            "id", "horizon", "dt", "observation", "action"
-        );
-        for (spec, env) in &rows {
+        let table: Vec<[String; 6]> = rows
+            .iter()
+            .map(|(spec, env)| {
+                [
+                    spec.id.to_string(),
+                    env.max_episode_steps().map_or("-".into(), |h| h.to_string()),
+                    env.dt().to_string(),
+                    shape(env.observation_space()),
+                    env.action_space().describe(),
+                    spec.description.to_string(),
+                ]
+            })
+            .collect();
+        let header = ["id", "horizon", "dt", "observation", "action", "description"].map(String::from);
+        // Each column as wide as its widest cell, so that the columns line up whatever the
+        // spaces' descriptions hold.
+        let mut width = [0usize; 6];
+        for row in std::iter::once(&header).chain(&table) {
+            for (w, cell) in width.iter_mut().zip(row) {
+                *w = (*w).max(cell.chars().count());
+            }
+        }
+        for row in std::iter::once(&header).chain(&table) {
+            let [id, horizon, dt, obs, act, description] = row;
             println!(
-                "{:<18} {:>7} {:>6}  {:<24} {:<16} {}",
-                spec.id,
-                env.max_episode_steps().unwrap_or(0),
-                env.dt(),
-                env.observation_space().describe(),
-                env.action_space().describe(),
-                spec.description
+                "{id:<w0$}  {horizon:>w1$}  {dt:>w2$}  {obs:<w3$}  {act:<w4$}  {description}",
+                w0 = width[0],
+                w1 = width[1],
+                w2 = width[2],
+                w3 = width[3],
+                w4 = width[4]
             );
         }
     }

@@ -84,8 +84,13 @@ fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
     })
 }
 
+/// The progress line: redrawn in place once a second on a terminal; on a pipe or a file, a
+/// line of its own every ten seconds (and at the end), so that a log reads line by line.
 fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
+    use std::io::IsTerminal;
     let started = std::time::Instant::now();
+    let terminal = std::io::stderr().is_terminal();
+    let every = if terminal { 1.0 } else { 10.0 };
     let mut last_print = 0.0;
     let mut warned = false;
     move |p: &Progress| {
@@ -94,13 +99,13 @@ fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
             eprintln!("\nwarning: {w}");
         }
         let now = started.elapsed().as_secs_f64();
-        if quiet || (now - last_print < 1.0 && p.step < p.total_steps) {
+        if quiet || (now - last_print < every && p.step < p.total_steps) {
             return ControlFlow::Continue(());
         }
         last_print = now;
         let eval = p.last_eval.map(|e| format!(", last eval {e:.1}")).unwrap_or_default();
-        eprint!(
-            "\r[{:>3.0}%] step {}/{} · episode {} · return {:.1}{eval} · {:.0} steps/s   ",
+        let line = format!(
+            "[{:>3.0}%] step {}/{} · episode {} · return {:.1}{eval} · {:.0} steps/s",
             100.0 * p.step as f64 / p.total_steps as f64,
             p.step,
             p.total_steps,
@@ -108,6 +113,11 @@ fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
             p.last_return,
             p.step as f64 / now.max(1e-9)
         );
+        if terminal {
+            eprint!("\r{line}   ");
+        } else {
+            eprintln!("{line}");
+        }
         ControlFlow::Continue(())
     }
 }
@@ -122,7 +132,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         run::start(&config, &out, &mut reporter(args.quiet))?
     };
     let dir = args.resume.clone().or(args.out.clone()).expect("one of them is set");
-    if !args.quiet {
+    if !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        // Ends the line the progress was redrawn on.
         eprintln!();
     }
     plot::training_curves(&dir)?;

@@ -358,3 +358,48 @@ fn an_installed_binary_finds_its_presets_from_any_directory() {
     assert!(stderr(&o).contains("using the preset configs/CartPole-v1.dqn.toml"), "{}", stderr(&o));
     assert!(std::fs::read_to_string(work.join("here/config.toml")).unwrap().contains("hidden = [16, 16]"));
 }
+
+#[test]
+fn the_envs_table_lines_up_and_piped_progress_is_whole_lines() {
+    let o = regulus(&["envs"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    let lines: Vec<Vec<char>> = text.lines().map(|l| l.chars().collect()).collect();
+    let header = &lines[0];
+    let at = |name: &str| {
+        let h: String = header.iter().collect();
+        h[..h.find(name).unwrap()].chars().count()
+    };
+    for column in ["observation", "action", "description"] {
+        let c = at(column);
+        for line in &lines[1..] {
+            assert!(
+                line[c - 1] == ' ' && line[c] != ' ',
+                "{column} does not start at {c} in {:?}",
+                String::from_iter(line)
+            );
+        }
+    }
+    // Progress on a pipe (as here): newline-terminated lines, never carriage returns.
+    let dir = temp_dir("piped");
+    let run = dir.join("run");
+    let o = regulus(&[
+        "train",
+        "--env",
+        "Pendulum-v1",
+        "--agent",
+        "td3",
+        "--steps",
+        "600",
+        "--set",
+        "td3.hidden=[8]",
+        "--set",
+        "loop.learning_starts=200",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(!err.contains('\r'), "{err:?}");
+    assert!(err.lines().any(|l| l.starts_with("[100%] step 600/600")), "{err}");
+}
