@@ -106,3 +106,32 @@ fn categorical_samples_follow_the_softmax() {
         .sum();
     assert!(chi2 < 16.27, "χ² = {chi2}, counts {counts:?}");
 }
+
+#[test]
+fn the_categorical_gradient_matches_finite_differences() {
+    // L(z) = Σ_i g_i log π(a_i) + h_i H_i in f64 by central differences of the f32 head.
+    let (n, batch) = (5, 3);
+    let logits: Vec<f32> = (0..n * batch).map(|k| ((k * 37 % 11) as f32 - 5.0) * 0.4).collect();
+    let actions = [1usize, 4, 0];
+    let (g, h) = ([0.7f32, -1.3, 0.4], [0.2f32, 0.5, -0.9]);
+    let loss = |z: &[f32]| -> f64 {
+        let mut lp = vec![0.0; z.len()];
+        categorical_log_probs(z, n, &mut lp);
+        let (mut a, mut e) = (vec![0.0; batch], vec![0.0; batch]);
+        categorical_log_prob(&lp, n, &actions, &mut a);
+        categorical_entropy(&lp, n, &mut e);
+        (0..batch).map(|i| (g[i] * a[i] + h[i] * e[i]) as f64).sum()
+    };
+    let mut lp = vec![0.0; logits.len()];
+    categorical_log_probs(&logits, n, &mut lp);
+    let mut grad = vec![0.0; logits.len()];
+    categorical_backward(&lp, n, &actions, &g, &h, &mut grad);
+    let eps = 1e-2f32;
+    for k in 0..logits.len() {
+        let (mut up, mut down) = (logits.clone(), logits.clone());
+        up[k] += eps;
+        down[k] -= eps;
+        let numeric = (loss(&up) - loss(&down)) / (2.0 * eps as f64);
+        assert!((grad[k] as f64 - numeric).abs() < 2e-3, "dL/dz[{k}]: {} against {numeric}", grad[k]);
+    }
+}
