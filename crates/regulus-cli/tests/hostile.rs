@@ -105,6 +105,22 @@ fn counts_too_large_for_memory_are_refused_not_aborted() {
 }
 
 #[test]
+fn a_horizon_beyond_memory_costs_nothing_until_the_steps_come() {
+    // The loop once sized its record of the episode's actions from the horizon up front.
+    let dir = temp_dir("horizon");
+    let config = dir.join("c.toml");
+    std::fs::write(
+        &config,
+        "env = \"pendulum-balance\"\nagent = \"td3\"\n[env_config.task]\nhorizon = 100000000000\n\
+         [loop]\ntotal_steps = 300\nlearning_starts = 100\n[td3]\nhidden = [8]\nbatch_size = 16\n",
+    )
+    .unwrap();
+    let o = regulus(&["train", "--config", p(&config), "--quiet", "--out", p(&dir.join("run"))]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn values_beyond_a_float_are_errors_that_say_where() {
     let dir = temp_dir("nonfinite");
     for reward in ["1e308", "-1e308"] {

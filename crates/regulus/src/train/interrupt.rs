@@ -20,9 +20,3 @@ pub fn request_stop() {
 pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
 }
-
-/// Withdraws a stop request, so that training can start again in this process (a Python
-/// session after a KeyboardInterrupt).
-pub fn clear_stop() {
-    STOP.store(false, Ordering::SeqCst);
-}

@@ -60,9 +60,10 @@ pub fn train(
     let mut action = vec![0.0; space.dim()];
     let mut action_f32 = vec![0.0f32; space.dim()];
     let mut obs = Vec::new();
-    // The episode's reset seed and actions, kept so that a checkpoint mid-episode can be resumed.
-    let capacity = env.max_episode_steps().unwrap_or(0) * space.dim();
-    let mut episode = Episode { seed: 0, actions: Vec::with_capacity(capacity) };
+    // The episode's reset seed and actions, kept so that a checkpoint mid-episode can be
+    // resumed. The actions grow as they come (and keep their room across episodes): sizing
+    // them from the horizon would allocate whatever a config's horizon says up front.
+    let mut episode = Episode { seed: 0, actions: Vec::new() };
     // Whether an episode has been reset and not yet finished: what a checkpoint must replay.
     let mut episode_open = true;
     let (mut episode_return, mut episode_len) = match state.open_episode.take() {
