@@ -1,26 +1,9 @@
 //! The `regulus` binary as a user runs it: outputs, files and error messages.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn regulus(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regulus")).args(args).output().expect("run regulus")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("regulus-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::{regulus, stderr, stdout, temp_dir, train_tiny};
+use std::process::Command;
 
 #[test]
 fn envs_lists_every_id_as_json() {
@@ -190,31 +173,6 @@ fn reproduce_rejects_bad_flags_and_foreign_directories_before_training() {
     let o = regulus(&["reproduce", "--only", "roa,swing", "--out", "/nonexistent/x"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("unknown study `swing`; choose from roa, stability"), "{}", stderr(&o));
-}
-
-/// Trains `agent` on `env` for 300 steps with 8-unit hidden layers into `out`: a run directory
-/// to exercise the commands that read one.
-fn train_tiny(env: &str, agent: &str, out: &Path) {
-    let hidden = format!("{agent}.hidden=[8, 8]");
-    let o = regulus(&[
-        "train",
-        "--env",
-        env,
-        "--agent",
-        agent,
-        "--steps",
-        "300",
-        "--set",
-        "loop.learning_starts=100",
-        "--set",
-        "loop.eval_every=0",
-        "--set",
-        &hidden,
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 #[test]

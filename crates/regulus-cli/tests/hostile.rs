@@ -3,20 +3,12 @@
 //! The bar: every run ends with status 0 or 2 (an error that says what is wrong), never a
 //! panic, an abort or a hang.
 
+mod common;
+
+use common::{regulus, temp_dir, train_tiny};
 use proptest::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
-
-fn regulus(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_regulus")).args(args).output().expect("run regulus")
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("regulus-hostile-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Asserts a clean refusal: status 2, no panic, and a message containing `says`.
 fn refused(o: &Output, says: &str) {
@@ -80,23 +72,7 @@ fn counts_too_large_for_memory_are_refused_not_aborted() {
     refused(&regulus(&["study", "dp-vs-dqn", "--episodes", "0", "--out", p(&dir.join("d"))]), "episodes");
     // A real run, evaluated over more episodes than memory holds results for.
     let run = dir.join("run");
-    let o = regulus(&[
-        "train",
-        "--env",
-        "Pendulum-v1",
-        "--agent",
-        "td3",
-        "--steps",
-        "300",
-        "--quiet",
-        "--set",
-        "td3.hidden=[8]",
-        "--set",
-        "loop.learning_starts=100",
-        "--out",
-        p(&run),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    train_tiny("Pendulum-v1", "td3", &run);
     refused(
         &regulus(&["eval", "--run", p(&run), "--episodes", "100000000000000"]),
         "episodes' returns and lengths needs",

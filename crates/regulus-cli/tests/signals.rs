@@ -3,16 +3,13 @@
 //! run that never stopped, file for file. `reproduce` stops every running job the same way.
 #![cfg(unix)]
 
+mod common;
+
+use common::temp_dir;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("regulus-signals-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// A small TD3 run on the swing-up, whose episodes (500 steps) a signal usually lands inside.
 const RUN: [&str; 16] = [
