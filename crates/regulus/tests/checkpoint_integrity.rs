@@ -248,3 +248,46 @@ fn a_changed_step_in_the_header_is_refused_and_the_logs_are_kept() {
     assert_eq!(run::resume(&dir, Some(600), &mut quiet).unwrap().steps, 600);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_loop_state_round_trips_every_float_bit_for_bit() {
+    // The update window a checkpoint carries is JSON; a last bit lost in parsing changed a
+    // resumed run's updates.csv (a grad_norm of 4.82808869035999 read back as …991).
+    let config = tiny("td3");
+    let env = config.make_env().unwrap();
+    let learner = config.make_learner(env.as_ref()).unwrap();
+    let replay = config.replay.build(1000, 3, 1).unwrap();
+    let mut rng = Pcg64Mcg::seed_from_u64(8);
+    let mut state = regulus::train::LoopState::new(3);
+    let mut value = |k: u64| -> f64 {
+        let mantissa: f64 = rng.random::<f64>() * 10.0;
+        if k == 0 {
+            4.82808869035999
+        } else {
+            mantissa * 10f64.powi(rng.random_range(-30..30))
+        }
+    };
+    for k in 0..2000 {
+        state.pending_updates.push(regulus::train::metrics::UpdateRecord {
+            step: k,
+            updates: k,
+            loss: value(k),
+            actor_loss: value(k + 1),
+            mean_q: -value(k + 1),
+            grad_norm: value(k),
+            mean_q2: Some(value(k + 1)),
+        });
+    }
+    state.last_eval = Some(-value(1));
+    let bytes = checkpoint::encode(learner.agent(), Some(replay.as_ref()), &state).unwrap();
+    let mut fresh = config.make_learner(env.as_ref()).unwrap();
+    let restored = checkpoint::decode(&bytes, fresh.agent_mut(), true).unwrap();
+    assert_eq!(restored.state.last_eval.map(f64::to_bits), state.last_eval.map(f64::to_bits));
+    for (a, b) in restored.state.pending_updates.iter().zip(&state.pending_updates) {
+        let bits = |r: &regulus::train::metrics::UpdateRecord| {
+            [r.loss, r.actor_loss, r.mean_q, r.grad_norm, r.mean_q2.unwrap()].map(f64::to_bits)
+        };
+        assert_eq!(bits(a), bits(b), "update {}", b.updates);
+    }
+    assert_eq!(restored.state.pending_updates.len(), state.pending_updates.len());
+}

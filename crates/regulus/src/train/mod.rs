@@ -212,7 +212,8 @@ pub struct LoopState {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub open_episode: Option<OpenEpisode>,
     /// The updates of a window of `updates.csv` not yet complete when the checkpoint was
-    /// taken, so that resume completes the same window.
+    /// taken, so that resume completes the same window. Their floats round-trip exactly
+    /// because serde_json parses with `float_roundtrip` (without it, a last bit can change).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pending_updates: Vec<metrics::UpdateRecord>,
 }
