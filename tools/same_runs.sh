@@ -15,6 +15,9 @@
 # leg is skipped, and says so, when the current build refuses the reference's format. On-policy
 # checkpoints (PPO): the third section held a one-slot replay buffer before the learner split
 # and is empty after it, so a difference there alone is reported, not failed.
+# When only the header differs, its differing run-state fields are named (still a failure):
+# a reference older than 52fd787 draws a reset after the last step (so its rng differs) and
+# saves neither the open episode nor the update log's open window.
 # Exit status 0 when everything matches, 1 otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -120,6 +123,16 @@ for old_side, new_side in [("old", "new"), ("resumed-old", "resumed-new")]:
                     print(f"same    {new_side}/{agent}/{name}: every section "
                           f"({sum(map(len, sx))} bytes; format version "
                           f"{struct.unpack('<I', hx[8:])[0]} -> {struct.unpack('<I', hy[8:])[0]})")
+                    continue
+                if sx[1:] == sy[1:] and sx[0] != sy[0]:
+                    # The learners and buffers match; name the header's differing fields.
+                    import json
+                    ja, jb = json.loads(sx[0]), json.loads(sy[0])
+                    sa, sb = ja.get("state", {}), jb.get("state", {})
+                    keys = sorted(k for k in set(sa) | set(sb) if sa.get(k) != sb.get(k))
+                    print(f"DIFFER  {new_side}/{agent}/{name}: agent and replay sections are the "
+                          f"same; the header differs in {', '.join(keys) or 'its layout'}")
+                    failed = True
                     continue
                 if agent == "ppo" and sx[:2] == sy[:2]:
                     print(f"same    {new_side}/{agent}/{name}: header and agent sections "

@@ -177,6 +177,17 @@ impl ActionBox {
     pub fn scale(&self, i: usize, a: f32) -> f32 {
         a * self.to_unit_mul[i] + self.to_unit_add[i]
     }
+
+    /// An env-unit value of coordinate `i` to [−1, 1] as `2(a − low)/(high − low) − 1` in f32.
+    ///
+    /// SAC has always mapped its replay actions this way (it lands on ±1 exactly at the bounds,
+    /// where [`scale`](Self::scale) may miss by an ulp); keeping both forms keeps every agent's
+    /// numbers what they were.
+    #[inline]
+    pub fn scale_by_span(&self, i: usize, a: f32) -> f32 {
+        let (l, h) = (self.low[i] as f32, self.high[i] as f32);
+        2.0 * (a - l) / (h - l) - 1.0
+    }
 }
 
 /// The deterministic policy of a trained actor: `a = unscale(μ(o))`, no noise.

@@ -372,7 +372,7 @@ impl OffPolicyAgent for Sac {
         replay.sample(rng, &mut self.batch);
         for row in self.batch.actions.chunks_exact_mut(ad) {
             for (i, a) in row.iter_mut().enumerate() {
-                *a = self.bounds.scale(i, *a);
+                *a = self.bounds.scale_by_span(i, *a);
             }
         }
 
