@@ -157,7 +157,7 @@ fn a_closed_pipe_ends_the_output_quietly() {
 }
 
 /// Words a command line is drawn from: every subcommand, their flags, and hostile values.
-const WORDS: [&str; 48] = [
+const WORDS: [&str; 49] = [
     "train",
     "eval",
     "simulate",
@@ -196,6 +196,7 @@ const WORDS: [&str; 48] = [
     "td3",
     "dqn",
     "ppo",
+    "a2c",
     "gridworld",
     "vi",
     "0",

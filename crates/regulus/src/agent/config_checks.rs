@@ -35,6 +35,55 @@ pub(crate) fn network_and_discount(
     Ok(())
 }
 
+/// The rollout shape of an on-policy agent: at least one copy and one step, a rollout that
+/// fits in memory, at most 4096 env copies, and λ ∈ [0, 1].
+pub(crate) fn rollout_shape(
+    section: &str,
+    n_envs: usize,
+    n_steps: usize,
+    gae_lambda: f64,
+) -> Result<(), String> {
+    if n_envs == 0 || n_steps == 0 {
+        return Err(format!("{section}.n_envs and {section}.n_steps must each be at least 1"));
+    }
+    // A rollout keeps n_steps × n_envs samples of about ten f32 values each at least, and
+    // every copy of the env is built.
+    let samples = (n_steps as u64).saturating_mul(n_envs as u64);
+    crate::memory::check(samples, 40, || {
+        format!("{section}.n_steps × {section}.n_envs = {n_steps} × {n_envs}")
+    })
+    .map_err(|e| e.to_string())?;
+    if n_envs > 4096 {
+        return Err(format!("{section}.n_envs = {n_envs} copies of the env are too many: at most 4096"));
+    }
+    if !(0.0..=1.0).contains(&gae_lambda) {
+        return Err(format!("{section}.gae_lambda = {gae_lambda} must lie in [0, 1]"));
+    }
+    Ok(())
+}
+
+/// The loss weights of an actor-critic update: entropy and value coefficients ≥ 0, a gradient
+/// clip > 0, and a finite initial log σ.
+pub(crate) fn actor_critic_loss(
+    section: &str,
+    ent_coef: f64,
+    vf_coef: f64,
+    max_grad_norm: f64,
+    log_std_init: f64,
+) -> Result<(), String> {
+    let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+    if !finite_nonneg(ent_coef) || !finite_nonneg(vf_coef) {
+        return Err(format!("{section}.ent_coef and {section}.vf_coef must be ≥ 0"));
+    }
+    if max_grad_norm.is_nan() || max_grad_norm <= 0.0 {
+        return Err(format!("{section}.max_grad_norm must be > 0"));
+    }
+    if !log_std_init.is_finite() {
+        return Err(format!("{section}.log_std_init must be finite"));
+    }
+    Ok(())
+}
+
 /// The soft target update rate of the off-policy agents: τ ∈ (0, 1], 1 copies.
 pub(crate) fn soft_update_rate(section: &str, tau: f64) -> Result<(), String> {
     if !(tau > 0.0 && tau <= 1.0) {

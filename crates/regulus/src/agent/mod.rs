@@ -2,12 +2,14 @@
 //! ([`OffPolicyAgent`] learns from a replay buffer, [`OnPolicyAgent`] from its own rollouts),
 //! as Stable-Baselines3 splits `OffPolicyAlgorithm` from `OnPolicyAlgorithm`.
 
+pub mod a2c;
 pub mod actor_critic;
 mod config_checks;
 mod critic;
 pub mod ddpg;
 pub mod dqn;
 mod persist;
+pub mod policy_value;
 pub mod ppo;
 pub mod sac;
 pub mod td3;
@@ -120,8 +122,13 @@ pub trait OnPolicyAgent: Agent {
     fn rollout_spec(&self) -> RolloutSpec;
     /// Observation values per row.
     fn obs_dim(&self) -> usize;
-    /// Action values per row.
+    /// Action values per row (1 for discrete actions: the index).
     fn act_dim(&self) -> usize;
+    /// The number of actions when the agent acts on a `Discrete` space (`None`, the default,
+    /// for an action box).
+    fn discrete_actions(&self) -> Option<usize> {
+        None
+    }
     /// Turns raw observations into what the networks see (normalized where the agent keeps
     /// running statistics, which `update_stats` lets it update first).
     fn prepare_observations(&mut self, raw: &[f64], out: &mut [f32], update_stats: bool);

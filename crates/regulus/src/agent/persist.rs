@@ -37,6 +37,11 @@ impl<'a> Slot<'a> {
     pub fn target(what: impl Into<String>, spec: &'a MlpSpec) -> Self {
         Self { what: what.into(), spec, trained: false }
     }
+    /// A network saved without an Adam state: its optimizer (RMSprop) is saved with the
+    /// agent's own state.
+    pub fn weights(what: impl Into<String>, spec: &'a MlpSpec) -> Self {
+        Self { what: what.into(), spec, trained: false }
+    }
 }
 
 /// A network read back by [`load`], with its optimizer state when its slot is trained.

@@ -29,16 +29,15 @@
 //! does (`normalize_observations`, off by default): `clip((o − μ) / √(σ² + 1e-8), ±10)`, the
 //! statistics updated with every observation the rollouts see and frozen in evaluation.
 
-use super::actor_critic::ActionBox;
-use super::config_checks::network_and_discount;
+use super::config_checks::{actor_critic_loss, network_and_discount, rollout_shape};
 use super::persist::{self, Slot};
-use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
-use crate::env::{EnvError, RunningMeanStd};
-use crate::nn::{
-    clip_grad_norm_many, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
-    diag_gaussian_sample, mse, orthogonal_init, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
+use super::policy_value::{
+    prepare_obs, ActionHead, HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue,
 };
-use crate::policy::{check_observation, Policy};
+use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
+use crate::env::{RunningMeanStd, Space};
+use crate::nn::{clip_grad_norm_many, diag_gaussian_entropy, mse, Activation, Adam, AdamConfig, Cache, Mlp};
+use crate::policy::Policy;
 use crate::replay::RolloutBuffer;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -121,43 +120,20 @@ impl Default for PpoConfig {
 impl PpoConfig {
     /// Checks the hyperparameters.
     pub fn validate(&self) -> Result<(), AgentError> {
-        let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
         network_and_discount("ppo", &self.hidden, self.learning_rate, self.batch_size, self.gamma)?;
-        if self.n_envs == 0 || self.n_steps == 0 || self.n_epochs == 0 {
-            return Err("ppo.n_envs, n_steps and n_epochs must each be at least 1".into());
-        }
-        // A rollout keeps n_steps × n_envs samples of about ten f32 values each at least, and
-        // every copy of the env is built.
-        let samples = (self.n_steps as u64).saturating_mul(self.n_envs as u64);
-        crate::memory::check(samples, 40, || {
-            format!("ppo.n_steps × ppo.n_envs = {} × {}", self.n_steps, self.n_envs)
-        })
-        .map_err(|e| AgentError::from(e.to_string()))?;
-        if self.n_envs > 4096 {
-            return Err(
-                format!("ppo.n_envs = {} copies of the env are too many: at most 4096", self.n_envs).into()
-            );
+        rollout_shape("ppo", self.n_envs, self.n_steps, self.gae_lambda)?;
+        actor_critic_loss("ppo", self.ent_coef, self.vf_coef, self.max_grad_norm, self.log_std_init)?;
+        if self.n_epochs == 0 {
+            return Err("ppo.n_epochs must be at least 1".into());
         }
         if self.normalize_advantage && self.n_envs * self.n_steps < 2 {
             return Err("ppo: advantage normalization needs n_steps × n_envs ≥ 2".into());
         }
-        if !(0.0..=1.0).contains(&self.gae_lambda) {
-            return Err(format!("ppo.gae_lambda = {} must lie in [0, 1]", self.gae_lambda).into());
-        }
         if !(self.clip_range > 0.0 && self.clip_range.is_finite()) {
             return Err(format!("ppo.clip_range = {} must be > 0", self.clip_range).into());
         }
-        if !finite_nonneg(self.ent_coef) || !finite_nonneg(self.vf_coef) {
-            return Err("ppo.ent_coef and ppo.vf_coef must be ≥ 0".into());
-        }
-        if self.max_grad_norm.is_nan() || self.max_grad_norm <= 0.0 {
-            return Err("ppo.max_grad_norm must be > 0".into());
-        }
         if self.target_kl.is_some_and(|k| k.is_nan() || k <= 0.0) {
             return Err("ppo.target_kl must be > 0 when set".into());
-        }
-        if !self.log_std_init.is_finite() {
-            return Err("ppo.log_std_init must be finite".into());
         }
         if !(self.adam_eps > 0.0 && self.adam_eps.is_finite()) {
             return Err("ppo.adam_eps must be > 0".into());
@@ -177,14 +153,6 @@ pub fn clipped_surrogate(ratio: f32, advantage: f32, clip: f32) -> (f32, f32) {
         (-unclipped, -advantage * ratio)
     } else {
         (-clipped, 0.0)
-    }
-}
-
-/// Writes observations (`rows × dim`) as f32, normalized when `rms` is given.
-fn prepare_obs(rms: Option<&RunningMeanStd>, obs: &[f64], out: &mut [f32]) {
-    match rms {
-        Some(r) => r.normalize(obs, out),
-        None => out.iter_mut().zip(obs).for_each(|(o, v)| *o = *v as f32),
     }
 }
 
@@ -223,19 +191,13 @@ impl From<PpoStats> for UpdateStats {
     }
 }
 
-/// A PPO agent for `obs_dim` observations and a continuous action box.
+/// A PPO agent for `obs_dim` observations and a continuous action box or discrete actions.
 pub struct Ppo {
     config: PpoConfig,
-    obs_dim: usize,
-    act_dim: usize,
-    bounds: ActionBox,
-    actor: Mlp,
-    critic: Mlp,
-    log_std: Vec<f32>,
+    nets: PolicyValue,
     actor_adam: Adam,
     critic_adam: Adam,
     log_std_adam: Adam,
-    obs_rms: Option<RunningMeanStd>,
     rollout: RolloutBuffer,
     rng: Pcg64Mcg,
     // Preallocated buffers of one update.
@@ -247,15 +209,15 @@ pub struct Ppo {
     mb_returns: Vec<f32>,
     actor_cache: Cache,
     critic_cache: Cache,
+    head_batch: HeadBatch,
     log_probs: Vec<f32>,
     grad_log_probs: Vec<f32>,
-    grad_mean: Vec<f32>,
+    grad_out: Vec<f32>,
     grad_values: Vec<f32>,
     actor_grads: Vec<f32>,
     critic_grads: Vec<f32>,
     log_std_grads: Vec<f32>,
-    // Buffers of acting.
-    act_mean: Vec<f32>,
+    // Buffers of acting one row.
     act_obs: Vec<f32>,
     act_sample: Vec<f32>,
 }
@@ -269,27 +231,33 @@ impl Ppo {
         action_high: &[f64],
         seed: u64,
     ) -> Result<Self, AgentError> {
+        let space = Space::Box { low: action_low.to_vec(), high: action_high.to_vec() };
+        Self::for_space(config, obs_dim, &space, seed)
+    }
+
+    /// Builds the agent for an env's action space: a Gaussian policy for a box, a
+    /// categorical one for discrete actions.
+    pub fn for_space(
+        config: PpoConfig,
+        obs_dim: usize,
+        space: &Space,
+        seed: u64,
+    ) -> Result<Self, AgentError> {
         config.validate()?;
         if obs_dim == 0 {
             return Err("PPO needs at least one observation value".into());
         }
-        let bounds = ActionBox::new(action_low, action_high)?;
-        let act_dim = bounds.dim();
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
-        let spec = |output| MlpSpec {
-            input: obs_dim,
-            hidden: config.hidden.clone(),
-            output,
+        let spec = NetsSpec {
+            hidden: &config.hidden,
             activation: config.activation,
-            output_activation: Activation::Identity,
-            layer_norm: false,
+            ortho_init: config.ortho_init,
+            log_std_init: config.log_std_init,
+            normalize_observations: config.normalize_observations,
+            critic: true,
         };
-        let mut actor = Mlp::new(spec(act_dim), &mut rng);
-        let mut critic = Mlp::new(spec(1), &mut rng);
-        if config.ortho_init {
-            orthogonal_init(&mut actor, 2f64.sqrt(), 0.01, &mut rng);
-            orthogonal_init(&mut critic, 2f64.sqrt(), 1.0, &mut rng);
-        }
+        let nets = PolicyValue::new(&spec, obs_dim, space, config.n_envs, &mut rng)?;
+        let critic = nets.critic.as_ref().expect("PPO builds a critic");
         let adam = |n| {
             Adam::new(
                 n,
@@ -300,39 +268,34 @@ impl Ppo {
                 },
             )
         };
+        let (ad, out_dim, d_std) =
+            (nets.head.action_dim(), nets.head.output_dim(), nets.head.log_std().len());
         let (n_total, mb) = (config.n_steps * config.n_envs, config.batch_size);
-        let n_envs = config.n_envs;
         Ok(Self {
-            log_std: vec![config.log_std_init as f32; act_dim],
-            actor_adam: adam(actor.num_params()),
+            actor_adam: adam(nets.actor.num_params()),
             critic_adam: adam(critic.num_params()),
-            log_std_adam: adam(act_dim),
-            obs_rms: config.normalize_observations.then(|| RunningMeanStd::new(obs_dim)),
-            rollout: RolloutBuffer::new(config.n_steps, n_envs, obs_dim, act_dim),
+            log_std_adam: adam(d_std),
+            rollout: RolloutBuffer::new(config.n_steps, config.n_envs, obs_dim, ad),
             perm: (0..n_total).collect(),
             mb_obs: vec![0.0; mb * obs_dim],
-            mb_actions: vec![0.0; mb * act_dim],
+            mb_actions: vec![0.0; mb * ad],
             mb_old_log_probs: vec![0.0; mb],
             mb_advantages: vec![0.0; mb],
             mb_returns: vec![0.0; mb],
-            actor_cache: Cache::new(actor.spec(), mb),
+            actor_cache: Cache::new(nets.actor.spec(), mb),
             critic_cache: Cache::new(critic.spec(), mb),
+            head_batch: HeadBatch::new(&nets.head, mb),
             log_probs: vec![0.0; mb],
             grad_log_probs: vec![0.0; mb],
-            grad_mean: vec![0.0; mb * act_dim],
+            grad_out: vec![0.0; mb * out_dim],
             grad_values: vec![0.0; mb],
-            actor_grads: vec![0.0; actor.num_params()],
+            actor_grads: vec![0.0; nets.actor.num_params()],
             critic_grads: vec![0.0; critic.num_params()],
-            log_std_grads: vec![0.0; act_dim],
-            act_mean: vec![0.0; n_envs.max(1) * act_dim],
+            log_std_grads: vec![0.0; d_std],
             act_obs: vec![0.0; obs_dim],
-            act_sample: vec![0.0; act_dim],
-            actor,
-            critic,
+            act_sample: vec![0.0; ad],
+            nets,
             config,
-            obs_dim,
-            act_dim,
-            bounds,
             rng,
         })
     }
@@ -342,19 +305,24 @@ impl Ppo {
         &self.config
     }
 
-    /// The actor network (output: the Gaussian's mean in [−1, 1] units).
+    /// The actor network (output: the Gaussian's mean in [−1, 1] units, or the logits).
     pub fn actor(&self) -> &Mlp {
-        &self.actor
+        &self.nets.actor
     }
 
     /// The critic network V(o).
     pub fn critic(&self) -> &Mlp {
-        &self.critic
+        self.nets.critic.as_ref().expect("PPO builds a critic")
     }
 
-    /// The state-independent log σ.
+    /// The action distribution (with the Gaussian's log σ).
+    pub fn head(&self) -> &ActionHead {
+        &self.nets.head
+    }
+
+    /// The state-independent log σ (empty for discrete actions).
     pub fn log_std(&self) -> &[f32] {
-        &self.log_std
+        self.nets.head.log_std()
     }
 
     /// The rollout being collected.
@@ -364,27 +332,17 @@ impl Ppo {
 
     /// The observation statistics, when observations are normalized.
     pub fn obs_rms(&self) -> Option<&RunningMeanStd> {
-        self.obs_rms.as_ref()
+        self.nets.obs_rms.as_ref()
     }
 
-    /// A stochastic action for one raw observation (converted to f32), clipped and scaled
-    /// onto the box; the observation statistics are not updated.
+    /// A stochastic action for one raw observation (converted to f32), in env units; the
+    /// observation statistics are not updated.
     pub fn explore(&mut self, obs: &[f32], action: &mut [f64]) {
-        let d = self.act_dim;
-        match &self.obs_rms {
-            Some(rms) => {
-                for (i, (o, v)) in self.act_obs.iter_mut().zip(obs).enumerate() {
-                    *o = rms.normalize_value(i, *v as f64);
-                }
-            }
-            None => self.act_obs.copy_from_slice(obs),
-        }
-        let mean = &mut self.act_mean[..d];
-        self.actor.predict(&self.act_obs, 1, mean);
-        diag_gaussian_sample(mean, &self.log_std, &mut self.rng, &mut self.act_sample);
-        for (i, out) in action.iter_mut().enumerate() {
-            *out = self.bounds.unscale(i, self.act_sample[i].clamp(-1.0, 1.0) as f64);
-        }
+        let raw: Vec<f64> = obs.iter().map(|&v| v as f64).collect();
+        prepare_obs(self.nets.obs_rms.as_ref(), &raw, &mut self.act_obs);
+        let mut log_prob = [0.0f32];
+        self.nets.act(&self.act_obs, &mut self.rng, &mut self.act_sample, &mut log_prob, &mut []);
+        self.nets.head.to_env_actions(&self.act_sample, action);
     }
 
     /// Optimizes the clipped objective on the full rollout (advantages computed) for
@@ -395,13 +353,17 @@ impl Ppo {
     pub fn update(&mut self) -> PpoStats {
         assert!(self.rollout.is_full(), "Ppo::update: collect a full rollout first");
         let c = &self.config;
-        let (od, ad, mb) = (self.obs_dim, self.act_dim, c.batch_size);
+        let nets = &mut self.nets;
+        let (od, ad, mb) = (nets.obs_dim(), nets.head.action_dim(), c.batch_size);
+        let out_dim = nets.head.output_dim();
+        let critic = nets.critic.as_mut().expect("PPO builds a critic");
         let n_total = c.n_steps * c.n_envs;
         let clip = c.clip_range as f32;
         let (ent_coef, vf_coef) = (c.ent_coef as f32, c.vf_coef as f32);
         let mut stats =
-            PpoStats { explained_variance: explained_variance(&self.rollout), ..PpoStats::default() };
+            PpoStats { explained_variance: self.rollout.explained_variance(), ..PpoStats::default() };
         let (mut clipped, mut samples) = (0u64, 0u64);
+        let mut entropy = 0.0f64;
         for (i, p) in self.perm.iter_mut().enumerate() {
             *p = i;
         }
@@ -430,9 +392,9 @@ impl Ppo {
                 let actions = &self.mb_actions[..m * ad];
 
                 // The ratio r = exp(log π_θ(a|o) − log π_θold(a|o)) and the clipped surrogate.
-                let mean = self.actor.forward(obs, m, &mut self.actor_cache);
+                let out = nets.actor.forward(obs, m, &mut self.actor_cache);
                 let log_probs = &mut self.log_probs[..m];
-                diag_gaussian_log_prob(mean, &self.log_std, actions, log_probs);
+                self.head_batch.log_probs(&nets.head, out, actions, log_probs);
                 let inv_m = 1.0 / m as f32;
                 let (mut policy_loss, mut approx_kl) = (0.0f64, 0.0f64);
                 #[allow(clippy::needless_range_loop)]
@@ -453,39 +415,39 @@ impl Ppo {
                 if c.target_kl.is_some_and(|k| approx_kl > 1.5 * k) {
                     break 'epochs;
                 }
+                entropy = self.head_batch.mean_entropy(&nets.head, m);
 
-                // Backward of L^CLIP through the Gaussian into the actor and log σ; the entropy
-                // bonus −c₂ H adds −c₂ to every ∂L/∂log σ_i (H = Σ log σ_i + const).
-                self.log_std_grads.fill(-ent_coef);
-                let grad_mean = &mut self.grad_mean[..m * ad];
-                diag_gaussian_log_prob_backward(
-                    mean,
-                    &self.log_std,
+                // Backward of L^CLIP − c₂ H through the action head into the actor (and log σ).
+                let grad_out = &mut self.grad_out[..m * out_dim];
+                self.head_batch.backward(
+                    &nets.head,
+                    out,
                     actions,
                     &self.grad_log_probs[..m],
-                    grad_mean,
+                    ent_coef,
+                    grad_out,
                     &mut self.log_std_grads,
                 );
                 self.actor_grads.fill(0.0);
-                self.actor.backward(&mut self.actor_cache, grad_mean, &mut self.actor_grads, None);
+                nets.actor.backward(&mut self.actor_cache, grad_out, &mut self.actor_grads, None);
 
                 // Value loss c₁ mse(V(o), R̂).
-                let values = self.critic.forward(obs, m, &mut self.critic_cache);
+                let values = critic.forward(obs, m, &mut self.critic_cache);
                 stats.mean_value += values.iter().map(|&v| v as f64).sum::<f64>() / m as f64;
                 let grad_values = &mut self.grad_values[..m];
                 let value_loss = mse(values, &self.mb_returns[..m], None, grad_values);
                 grad_values.iter_mut().for_each(|g| *g *= vf_coef);
                 self.critic_grads.fill(0.0);
-                self.critic.backward(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
+                critic.backward(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
 
                 // One Adam step over all parameters after one norm clip over all of them.
                 let norm = clip_grad_norm_many(
                     &mut [&mut self.actor_grads, &mut self.critic_grads, &mut self.log_std_grads],
                     c.max_grad_norm as f32,
                 );
-                self.actor_adam.step(self.actor.params_mut(), &self.actor_grads);
-                self.critic_adam.step(self.critic.params_mut(), &self.critic_grads);
-                self.log_std_adam.step(&mut self.log_std, &self.log_std_grads);
+                self.actor_adam.step(nets.actor.params_mut(), &self.actor_grads);
+                self.critic_adam.step(critic.params_mut(), &self.critic_grads);
+                self.log_std_adam.step(nets.head.log_std_mut(), &self.log_std_grads);
 
                 stats.policy_loss += policy_loss / m as f64;
                 stats.value_loss += value_loss as f64;
@@ -499,35 +461,19 @@ impl Ppo {
         stats.grad_norm /= n;
         stats.mean_value /= n;
         stats.clip_fraction = clipped as f64 / samples.max(1) as f64;
-        stats.entropy = diag_gaussian_entropy(&self.log_std) as f64;
+        stats.entropy = match &nets.head {
+            ActionHead::Gaussian { log_std, .. } => diag_gaussian_entropy(log_std) as f64,
+            // The mean entropy of the last minibatch, before its step.
+            ActionHead::Categorical { .. } => entropy,
+        };
         self.rollout.clear();
         stats
     }
 
-    /// The deterministic policy (the Gaussian's mean, clipped and scaled), as a snapshot.
-    pub fn snapshot(&self) -> PpoPolicy {
-        PpoPolicy {
-            actor: self.actor.clone(),
-            obs_rms: self.obs_rms.clone(),
-            bounds: self.bounds.clone(),
-            obs: vec![0.0; self.obs_dim],
-            mean: vec![0.0; self.act_dim],
-        }
-    }
-}
-
-/// `1 − Var(R̂ − V) / Var(R̂)` (NaN when Var(R̂) = 0), SB3's explained variance.
-fn explained_variance(r: &RolloutBuffer) -> f64 {
-    let n = r.returns().len() as f64;
-    let mean = |f: &dyn Fn(usize) -> f64| (0..r.returns().len()).map(f).sum::<f64>() / n;
-    let m_ret = mean(&|i| r.returns()[i] as f64);
-    let var_ret = mean(&|i| (r.returns()[i] as f64 - m_ret).powi(2));
-    let m_err = mean(&|i| (r.returns()[i] - r.values()[i]) as f64);
-    let var_err = mean(&|i| ((r.returns()[i] - r.values()[i]) as f64 - m_err).powi(2));
-    if var_ret == 0.0 {
-        f64::NAN
-    } else {
-        1.0 - var_err / var_ret
+    /// The deterministic policy (the Gaussian's mean clipped and scaled, or the most probable
+    /// action), as a snapshot.
+    pub fn snapshot(&self) -> OnPolicyPolicy {
+        self.nets.snapshot("PPO")
     }
 }
 
@@ -540,51 +486,45 @@ impl Agent for Ppo {
     }
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+        let head = self.nets.head_state();
         let extra = PpoExtra {
-            log_std: bits(&self.log_std),
+            log_std: head.log_std,
             log_std_adam_step: self.log_std_adam.step_count(),
             log_std_adam_m: bits(self.log_std_adam.first_moment()),
             log_std_adam_v: bits(self.log_std_adam.second_moment()),
-            obs_rms: self.obs_rms.as_ref().map(RunningMeanStd::to_bits),
+            obs_rms: head.obs_rms,
             rng: self.rng.clone(),
         };
         persist::save(
             w,
-            &[(&self.actor, Some(&self.actor_adam)), (&self.critic, Some(&self.critic_adam))],
+            &[(&self.nets.actor, Some(&self.actor_adam)), (self.critic(), Some(&self.critic_adam))],
             &extra,
         )
     }
     fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
-        let (actor_spec, critic_spec) = (self.actor.spec().clone(), self.critic.spec().clone());
+        let (actor_spec, critic_spec) = (self.actor().spec().clone(), self.critic().spec().clone());
         let slots = [Slot::trained("actor", &actor_spec), Slot::trained("critic", &critic_spec)];
         let ([actor, critic], extra): (_, PpoExtra) =
             persist::load_fixed(r, &slots).map_err(AgentError::Load)?;
-        let d = self.act_dim;
-        if extra.log_std.len() != d || extra.log_std_adam_m.len() != d || extra.log_std_adam_v.len() != d {
+        let d = self.nets.head.log_std().len();
+        if extra.log_std_adam_m.len() != d || extra.log_std_adam_v.len() != d {
             return Err(AgentError::Load(format!(
-                "the saved log σ has {} values, the agent {d}",
-                extra.log_std.len()
+                "the saved log σ optimizer has {} values, the agent {d}",
+                extra.log_std_adam_m.len()
             )));
         }
-        if extra.obs_rms.is_some() != self.obs_rms.is_some()
-            || extra
-                .obs_rms
-                .as_ref()
-                .is_some_and(|(m, v, _)| m.len() != self.obs_dim || v.len() != self.obs_dim)
-        {
-            return Err(AgentError::Load("the saved observation statistics do not match normalize_observations / the observation width of the config".into()));
-        }
-        (self.actor, self.actor_adam) = actor.trained();
-        (self.critic, self.critic_adam) = critic.trained();
+        self.nets.restore_head_state(&HeadState { log_std: extra.log_std, obs_rms: extra.obs_rms })?;
+        let (actor, actor_adam) = actor.trained();
+        let (critic, critic_adam) = critic.trained();
+        (self.nets.actor, self.actor_adam) = (actor, actor_adam);
+        (self.nets.critic, self.critic_adam) = (Some(critic), critic_adam);
         let floats = |v: &[u32]| v.iter().map(|&b| f32::from_bits(b)).collect::<Vec<f32>>();
-        self.log_std = floats(&extra.log_std);
         self.log_std_adam = Adam::from_state(
             *self.log_std_adam.config(),
             extra.log_std_adam_step,
             floats(&extra.log_std_adam_m),
             floats(&extra.log_std_adam_v),
         );
-        self.obs_rms = extra.obs_rms.map(|(m, v, c)| RunningMeanStd::from_bits(&m, &v, c));
         self.rng = extra.rng;
         self.rollout.clear();
         Ok(())
@@ -596,60 +536,30 @@ impl OnPolicyAgent for Ppo {
         let c = &self.config;
         RolloutSpec { n_envs: c.n_envs, n_steps: c.n_steps, gamma: c.gamma, gae_lambda: c.gae_lambda }
     }
-
-    /// Width of an observation.
     fn obs_dim(&self) -> usize {
-        self.obs_dim
+        self.nets.obs_dim()
     }
-
-    /// Width of an action.
     fn act_dim(&self) -> usize {
-        self.act_dim
+        self.nets.head.action_dim()
     }
-
-    /// The rollout, writable (what the loop pushes steps into).
+    fn discrete_actions(&self) -> Option<usize> {
+        self.nets.head.discrete_actions()
+    }
     fn rollout_mut(&mut self) -> &mut RolloutBuffer {
         &mut self.rollout
     }
-
-    /// Turns raw observations (`rows × obs_dim`) into network inputs `out`; with
-    /// observation normalization, `update_stats` first adds them to the running statistics.
     fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
-        if update_stats {
-            if let Some(rms) = self.obs_rms.as_mut() {
-                rms.update(obs);
-            }
-        }
-        prepare_obs(self.obs_rms.as_ref(), obs, out);
+        self.nets.prepare_observations(obs, out, update_stats);
     }
-
-    /// For network inputs `obs` (`n_envs × obs_dim`) draws actions `a ~ N(μ(o), σ²)`
-    /// (unclipped, [−1, 1] units), their log-probabilities and the values V(o).
     fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
-        let rows = obs.len() / self.obs_dim;
-        let mean = &mut self.act_mean[..rows * self.act_dim];
-        self.actor.predict(obs, rows, mean);
-        diag_gaussian_sample(mean, &self.log_std, &mut self.rng, actions);
-        diag_gaussian_log_prob(mean, &self.log_std, actions, log_probs);
-        self.critic.predict(obs, rows, values);
+        self.nets.act(obs, &mut self.rng, actions, log_probs, values);
     }
-
-    /// V(o) of network inputs `obs` (`rows × obs_dim`) into `out` (`rows`).
     fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
-        self.critic.predict(obs, out.len(), out);
+        self.nets.predict_values(obs, out);
     }
-
-    /// Maps policy actions (`rows × act_dim`, [−1, 1] units) to env actions: clipped to
-    /// [−1, 1], then scaled onto the action box.
     fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
-        let d = self.act_dim;
-        for (a, o) in actions.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            for i in 0..d {
-                o[i] = self.bounds.unscale(i, a[i].clamp(-1.0, 1.0) as f64);
-            }
-        }
+        self.nets.head.to_env_actions(actions, out);
     }
-
     fn train_on_rollout(&mut self) -> RolloutUpdate {
         let stats = self.update();
         RolloutUpdate { stats: UpdateStats::from(stats), gradient_steps: stats.gradient_steps }
@@ -665,30 +575,4 @@ struct PpoExtra {
     log_std_adam_v: Vec<u32>,
     obs_rms: Option<(Vec<u64>, Vec<u64>, u64)>,
     rng: Pcg64Mcg,
-}
-
-/// The deterministic PPO policy: the Gaussian's mean μ(o) (of the normalized observation,
-/// when the agent normalizes), clipped to [−1, 1] and mapped onto the action box.
-#[derive(Clone)]
-pub struct PpoPolicy {
-    actor: Mlp,
-    obs_rms: Option<RunningMeanStd>,
-    bounds: ActionBox,
-    obs: Vec<f32>,
-    mean: Vec<f32>,
-}
-
-impl Policy for PpoPolicy {
-    fn name(&self) -> String {
-        "PPO".into()
-    }
-    fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        check_observation(self.obs.len(), obs)?;
-        prepare_obs(self.obs_rms.as_ref(), obs, &mut self.obs);
-        self.actor.predict(&self.obs, 1, &mut self.mean);
-        for (i, out) in action.iter_mut().enumerate() {
-            *out = self.bounds.unscale(i, self.mean[i].clamp(-1.0, 1.0) as f64);
-        }
-        Ok(())
-    }
 }

@@ -44,6 +44,11 @@ impl Rmsprop {
         Self { config, square_avg: vec![0.0; num_params], step: 0 }
     }
 
+    /// The state [`Rmsprop::step_count`] and [`Rmsprop::square_avg`] describe (a checkpoint's).
+    pub fn from_state(config: RmspropConfig, step: u64, square_avg: Vec<f32>) -> Self {
+        Self { config, square_avg, step }
+    }
+
     /// One update of `params` with gradient `grads`.
     ///
     /// # Panics

@@ -184,4 +184,21 @@ impl RolloutBuffer {
     pub fn returns(&self) -> &[f32] {
         &self.returns
     }
+
+    /// `1 − Var(R̂ − V) / Var(R̂)` over the stored steps (NaN when Var(R̂) = 0), SB3's
+    /// explained variance of the collection-time values.
+    pub fn explained_variance(&self) -> f64 {
+        let (ret, val) = (&self.returns[..self.len * self.n_envs], &self.values[..self.len * self.n_envs]);
+        let n = ret.len() as f64;
+        let mean = |f: &dyn Fn(usize) -> f64| (0..ret.len()).map(f).sum::<f64>() / n;
+        let m_ret = mean(&|i| ret[i] as f64);
+        let var_ret = mean(&|i| (ret[i] as f64 - m_ret).powi(2));
+        let m_err = mean(&|i| (ret[i] - val[i]) as f64);
+        let var_err = mean(&|i| ((ret[i] - val[i]) as f64 - m_err).powi(2));
+        if var_ret == 0.0 {
+            f64::NAN
+        } else {
+            1.0 - var_err / var_ret
+        }
+    }
 }

@@ -69,7 +69,8 @@ pub fn train(
     let spec = agent.rollout_spec();
     check_shapes(envs, agent, &spec)?;
     let mut log = shared::open_log(run, state)?;
-    let mut collector = Collector::new(&spec, agent.obs_dim(), agent.act_dim());
+    let mut collector =
+        Collector::new(&spec, agent.obs_dim(), agent.act_dim(), agent.discrete_actions().is_some());
     collector.restart(envs, agent, state)?;
     let mut since_checkpoint = 0u64;
     let mut has_checkpoint = run.is_some_and(|d| d.checkpoint().exists());
@@ -129,11 +130,19 @@ fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) ->
             envs.num_envs()
         )));
     }
-    match envs.action_space() {
-        Space::Box { low, .. } if low.len() == ad => {}
-        other => {
+    match (envs.action_space(), agent.discrete_actions()) {
+        (Space::Box { low, .. }, None) if low.len() == ad => {}
+        (Space::Discrete { n }, Some(k)) if *n == k => {}
+        (other, None) => {
             return Err(TrainError::Config(format!(
                 "{} was built for a {ad}-dimensional action box, the env has {}",
+                agent.name(),
+                other.describe()
+            )))
+        }
+        (other, Some(k)) => {
+            return Err(TrainError::Config(format!(
+                "{} was built for {k} discrete actions, the env has {}",
                 agent.name(),
                 other.describe()
             )))
@@ -152,6 +161,8 @@ fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) ->
 /// The buffers of one rollout, allocated once, and the episodes in progress in each copy.
 struct Collector {
     n: usize,
+    /// Whether the env takes action indices (`Action::Discrete`).
+    discrete: bool,
     n_steps: usize,
     ad: usize,
     gamma: f32,
@@ -178,10 +189,11 @@ struct Collector {
 }
 
 impl Collector {
-    fn new(spec: &RolloutSpec, od: usize, ad: usize) -> Self {
+    fn new(spec: &RolloutSpec, od: usize, ad: usize, discrete: bool) -> Self {
         let n = spec.n_envs;
         Self {
             n,
+            discrete,
             n_steps: spec.n_steps,
             ad,
             gamma: spec.gamma as f32,
@@ -235,7 +247,11 @@ impl Collector {
             agent.act(&self.obs, &mut self.actions, &mut self.log_probs, &mut self.values);
             agent.to_env_actions(&self.actions, &mut self.env_actions);
             let mut refs = recycle(std::mem::take(&mut self.spare_actions));
-            refs.extend(self.env_actions.chunks_exact(ad).map(Action::Continuous));
+            if self.discrete {
+                refs.extend(self.env_actions.iter().map(|&a| Action::Discrete(a as usize)));
+            } else {
+                refs.extend(self.env_actions.chunks_exact(ad).map(Action::Continuous));
+            }
             let step = envs.step(&refs)?;
             self.raw_obs.copy_from_slice(step.observations);
             self.raw_rewards.copy_from_slice(step.rewards);

@@ -13,6 +13,7 @@ use super::{
     create_run_dir, io_err, off_policy, on_policy, write_file, LoopConfig, LoopState, Progress, RunDir,
 };
 use super::{TrainError, TrainSummary};
+use crate::agent::a2c::{A2c, A2cConfig};
 use crate::agent::ddpg::{Ddpg, DdpgConfig};
 use crate::agent::dqn::{Dqn, DqnConfig};
 use crate::agent::ppo::{Ppo, PpoConfig};
@@ -46,11 +47,13 @@ pub enum AgentConfig {
     Sac(SacConfig),
     /// PPO, trained by the on-policy loop.
     Ppo(PpoConfig),
+    /// A2C, trained by the on-policy loop.
+    A2c(A2cConfig),
 }
 
 /// The agents `regulus train` knows. `ddpg-per` is DDPG with rank-based prioritized replay
 /// (survey §3.2) unless the config names another buffer.
-pub const AGENTS: [&str; 6] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo"];
+pub const AGENTS: [&str; 7] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c"];
 
 impl AgentConfig {
     /// The agent `name` with its default hyperparameters.
@@ -62,6 +65,7 @@ impl AgentConfig {
             "td3" => Self::Td3(Td3Config::default()),
             "sac" => Self::Sac(SacConfig::default()),
             "ppo" => Self::Ppo(PpoConfig::default()),
+            "a2c" => Self::A2c(A2cConfig::default()),
             other => {
                 return Err(TrainError::Config(format!(
                     "unknown agent `{other}`; known agents: {}",
@@ -80,6 +84,7 @@ impl AgentConfig {
             Self::Td3(_) => "td3",
             Self::Sac(_) => "sac",
             Self::Ppo(_) => "ppo",
+            Self::A2c(_) => "a2c",
         }
     }
 
@@ -99,6 +104,7 @@ impl AgentConfig {
             Self::Td3(c) => c.validate(),
             Self::Sac(c) => c.validate(),
             Self::Ppo(c) => c.validate(),
+            Self::A2c(c) => c.validate(),
         }
         .map_err(TrainError::from)
     }
@@ -111,6 +117,7 @@ impl AgentConfig {
             Self::Td3(c) => c.gamma,
             Self::Sac(c) => c.gamma,
             Self::Ppo(c) => c.gamma,
+            Self::A2c(c) => c.gamma,
         }
     }
 
@@ -169,6 +176,8 @@ struct TrainConfigFile {
     sac: Option<SacConfig>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     ppo: Option<PpoConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    a2c: Option<A2cConfig>,
 }
 
 impl TryFrom<TrainConfigFile> for TrainConfig {
@@ -185,6 +194,7 @@ impl TryFrom<TrainConfigFile> for TrainConfig {
             ("td3", f.td3.is_some()),
             ("sac", f.sac.is_some()),
             ("ppo", f.ppo.is_some()),
+            ("a2c", f.a2c.is_some()),
         ];
         let own = agent.section();
         if let Some((other, _)) = sections.iter().find(|(name, set)| *set && *name != own) {
@@ -200,6 +210,7 @@ impl TryFrom<TrainConfigFile> for TrainConfig {
             AgentConfig::Td3(d) => AgentConfig::Td3(f.td3.unwrap_or(d)),
             AgentConfig::Sac(d) => AgentConfig::Sac(f.sac.unwrap_or(d)),
             AgentConfig::Ppo(d) => AgentConfig::Ppo(f.ppo.unwrap_or(d)),
+            AgentConfig::A2c(d) => AgentConfig::A2c(f.a2c.unwrap_or(d)),
         };
         let mut replay = f.replay;
         if matches!(agent, AgentConfig::DdpgPer(_)) && replay == ReplayConfig::Uniform {
@@ -232,6 +243,7 @@ impl From<TrainConfig> for TrainConfigFile {
             td3: None,
             sac: None,
             ppo: None,
+            a2c: None,
         };
         match c.agent {
             AgentConfig::Dqn(d) => f.dqn = Some(d),
@@ -239,6 +251,7 @@ impl From<TrainConfig> for TrainConfigFile {
             AgentConfig::Td3(d) => f.td3 = Some(d),
             AgentConfig::Sac(d) => f.sac = Some(d),
             AgentConfig::Ppo(d) => f.ppo = Some(d),
+            AgentConfig::A2c(d) => f.a2c = Some(d),
         }
         f
     }
@@ -267,7 +280,7 @@ impl TrainConfig {
             AgentConfig::Ddpg(c) | AgentConfig::DdpgPer(c) => Some(c.batch_size),
             AgentConfig::Td3(c) => Some(c.batch_size),
             AgentConfig::Sac(c) => Some(c.batch_size),
-            AgentConfig::Ppo(_) => None,
+            AgentConfig::Ppo(_) | AgentConfig::A2c(_) => None,
         };
         match batch {
             Some(batch) if batch > self.loop_config.buffer_size => Err(TrainError::Config(format!(
@@ -334,9 +347,12 @@ impl TrainConfig {
                 off(Box::new(Sac::new(cfg.clone(), obs_dim, &low, &high, steps, seed)?))
             }
             AgentConfig::Ppo(cfg) => {
-                let (low, high) = continuous_bounds(env, name)?;
-                let ppo = Ppo::new(cfg.clone(), obs_dim, &low, &high, seed)?;
+                let ppo = Ppo::for_space(cfg.clone(), obs_dim, env.action_space(), seed)?;
                 Ok(Learner::OnPolicy(Box::new(ppo)))
+            }
+            AgentConfig::A2c(cfg) => {
+                let a2c = A2c::new(cfg.clone(), obs_dim, env.action_space(), steps, seed)?;
+                Ok(Learner::OnPolicy(Box::new(a2c)))
             }
         }
     }

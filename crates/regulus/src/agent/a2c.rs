@@ -1,0 +1,486 @@
+//! Advantage actor-critic, synchronous (A2C; Mnih et al., 2016, "Asynchronous Methods for
+//! Deep Reinforcement Learning", as the slides' "Advantage Actor Critic"): N actors run the
+//! current policy for n steps each, and one gradient step on the whole batch updates the actor
+//! with the advantage and the critic with the n-step return. Hyperparameters and defaults are
+//! Stable-Baselines3's `A2C` with `MlpPolicy`: separate actor and critic networks ([64, 64],
+//! tanh, orthogonal initialization), RMSprop (α = 0.99, ε = 1e-5, PyTorch's form) over all
+//! parameters, one gradient-norm clip over all of them.
+//!
+//! In the slides' notation (Algorithm 3 with the advantage instead of Q_w, n steps and many
+//! envs), one iteration, as this file and [`crate::train::on_policy::train`] run it:
+//! ```text
+//! 1. every actor i = 1 … N runs π_θ for n steps              (the rollout)
+//! 2. Â_t = GAE(γ, λ) of δ_t = r_t + γ V_w(s_{t+1}) − V_w(s_t)  (λ = 1: the n-step return
+//!    R_t = r_t + γ r_{t+1} + … + γⁿ V_w(s_{t+n}), and Â_t = R_t − V_w(s_t))
+//! 3. L(θ, w) = −mean(Â_t log π_θ(a_t|s_t)) − c_H mean H[π_θ(·|s_t)] + c_V mean (V_w(s_t) − R_t)²
+//! 4. (θ, w) ← (θ, w) − RMSprop(clip(∇L, max_grad_norm))        (one step per rollout)
+//! ```
+//! A truncated episode is bootstrapped with γ V_w of its final observation; a terminated one
+//! is not (the loop's rule). The learning rate may decay linearly to 0 over the run (the
+//! zoo's `lin_7e-4`): `lr · (1 − steps / total_steps)`, with the steps after this rollout.
+
+use super::config_checks::{actor_critic_loss, network_and_discount, rollout_shape};
+use super::persist::{self, Slot};
+use super::policy_value::{HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue};
+use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
+use crate::env::{RunningMeanStd, Space};
+use crate::nn::{clip_grad_norm_many, mse, Activation, Cache, Mlp, Rmsprop, RmspropConfig};
+use crate::policy::Policy;
+use crate::replay::RolloutBuffer;
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+
+/// How the learning rate moves over a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LearningRateSchedule {
+    /// The same rate throughout (SB3's default).
+    #[default]
+    Constant,
+    /// `lr · (1 − steps / total_steps)`: from `lr` down to 0 at the end of the run (the zoo's
+    /// `lin_…` rates).
+    Linear,
+}
+
+/// A2C hyperparameters and rollout settings; defaults are Stable-Baselines3's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct A2cConfig {
+    /// Hidden layer widths of the actor and (separately) of the critic (default [64, 64]).
+    pub hidden: Vec<usize>,
+    /// Hidden activation (default tanh).
+    pub activation: Activation,
+    /// RMSprop learning rate (default 7e-4).
+    pub learning_rate: f64,
+    /// How the learning rate moves over the run (default constant).
+    pub learning_rate_schedule: LearningRateSchedule,
+    /// Env copies stepped together, N (default 1).
+    pub n_envs: usize,
+    /// Steps per env copy per rollout, n (default 5).
+    pub n_steps: usize,
+    /// Discount γ (default 0.99).
+    pub gamma: f64,
+    /// GAE λ (default 1: plain n-step returns).
+    pub gae_lambda: f64,
+    /// Entropy coefficient c_H (default 0).
+    pub ent_coef: f64,
+    /// Value-loss coefficient c_V (default 0.5).
+    pub vf_coef: f64,
+    /// Gradient-norm clip over all parameters (default 0.5).
+    pub max_grad_norm: f64,
+    /// RMSprop's decay α (default 0.99).
+    pub rms_prop_alpha: f64,
+    /// RMSprop's ε (default 1e-5).
+    pub rms_prop_eps: f64,
+    /// Normalize the rollout's advantages to mean 0, std 1 (default false).
+    pub normalize_advantage: bool,
+    /// Normalize observations by running statistics (SB3's `VecNormalize`; default false).
+    pub normalize_observations: bool,
+    /// Initial log σ of every action coordinate, in [−1, 1] action units (default 0).
+    pub log_std_init: f64,
+    /// Orthogonal initialization, as SB3's `ortho_init` (default true).
+    pub ortho_init: bool,
+}
+
+impl Default for A2cConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            activation: Activation::Tanh,
+            learning_rate: 7e-4,
+            learning_rate_schedule: LearningRateSchedule::Constant,
+            n_envs: 1,
+            n_steps: 5,
+            gamma: 0.99,
+            gae_lambda: 1.0,
+            ent_coef: 0.0,
+            vf_coef: 0.5,
+            max_grad_norm: 0.5,
+            rms_prop_alpha: 0.99,
+            rms_prop_eps: 1e-5,
+            normalize_advantage: false,
+            normalize_observations: false,
+            log_std_init: 0.0,
+            ortho_init: true,
+        }
+    }
+}
+
+impl A2cConfig {
+    /// Checks the hyperparameters.
+    pub fn validate(&self) -> Result<(), AgentError> {
+        let batch = self.n_envs.saturating_mul(self.n_steps).max(1);
+        network_and_discount("a2c", &self.hidden, self.learning_rate, batch, self.gamma)?;
+        rollout_shape("a2c", self.n_envs, self.n_steps, self.gae_lambda)?;
+        actor_critic_loss("a2c", self.ent_coef, self.vf_coef, self.max_grad_norm, self.log_std_init)?;
+        if !(self.rms_prop_alpha > 0.0 && self.rms_prop_alpha < 1.0) {
+            return Err(format!("a2c.rms_prop_alpha = {} must lie in (0, 1)", self.rms_prop_alpha).into());
+        }
+        if !(self.rms_prop_eps > 0.0 && self.rms_prop_eps.is_finite()) {
+            return Err(format!("a2c.rms_prop_eps = {} must be > 0", self.rms_prop_eps).into());
+        }
+        if self.normalize_advantage && self.n_envs * self.n_steps < 2 {
+            return Err("a2c: advantage normalization needs n_steps × n_envs ≥ 2".into());
+        }
+        Ok(())
+    }
+}
+
+/// What one [`A2c::update`] reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct A2cStats {
+    /// Policy loss −mean(Â log π).
+    pub policy_loss: f64,
+    /// Value loss (mean squared error, before `vf_coef`).
+    pub value_loss: f64,
+    /// Mean entropy of the policy on the rollout (before the step).
+    pub entropy: f64,
+    /// Gradient norm before clipping.
+    pub grad_norm: f64,
+    /// Mean value estimate of the rollout.
+    pub mean_value: f64,
+    /// 1 − Var(R − V) / Var(R) over the rollout, with V from collection time.
+    pub explained_variance: f64,
+    /// The learning rate of the step.
+    pub learning_rate: f64,
+}
+
+impl From<A2cStats> for UpdateStats {
+    fn from(s: A2cStats) -> Self {
+        UpdateStats {
+            loss: s.value_loss,
+            actor_loss: s.policy_loss,
+            mean_q: s.mean_value,
+            mean_q2: None,
+            grad_norm: s.grad_norm,
+        }
+    }
+}
+
+/// An A2C agent for `obs_dim` observations and a continuous action box or discrete actions.
+pub struct A2c {
+    config: A2cConfig,
+    nets: PolicyValue,
+    actor_opt: Rmsprop,
+    critic_opt: Rmsprop,
+    log_std_opt: Rmsprop,
+    rollout: RolloutBuffer,
+    rng: Pcg64Mcg,
+    total_steps: u64,
+    /// Env steps of every rollout learned from so far (SB3's `num_timesteps` at the update).
+    steps_seen: u64,
+    // Preallocated buffers of the update.
+    actor_cache: Cache,
+    critic_cache: Cache,
+    head_batch: HeadBatch,
+    advantages: Vec<f32>,
+    log_probs: Vec<f32>,
+    grad_log_probs: Vec<f32>,
+    grad_out: Vec<f32>,
+    grad_values: Vec<f32>,
+    actor_grads: Vec<f32>,
+    critic_grads: Vec<f32>,
+    log_std_grads: Vec<f32>,
+}
+
+impl A2c {
+    /// Builds the agent for an env's action space (a Gaussian policy for a box, a categorical
+    /// one for discrete actions), for a run of `total_steps` env steps (what a linear
+    /// learning-rate schedule decays over).
+    pub fn new(
+        config: A2cConfig,
+        obs_dim: usize,
+        space: &Space,
+        total_steps: u64,
+        seed: u64,
+    ) -> Result<Self, AgentError> {
+        config.validate()?;
+        if obs_dim == 0 {
+            return Err("A2C needs at least one observation value".into());
+        }
+        let mut rng = Pcg64Mcg::seed_from_u64(seed);
+        let spec = NetsSpec {
+            hidden: &config.hidden,
+            activation: config.activation,
+            ortho_init: config.ortho_init,
+            log_std_init: config.log_std_init,
+            normalize_observations: config.normalize_observations,
+            critic: true,
+        };
+        let nets = PolicyValue::new(&spec, obs_dim, space, config.n_envs, &mut rng)?;
+        let critic = nets.critic.as_ref().expect("A2C builds a critic");
+        let rmsprop = |n| {
+            Rmsprop::new(
+                n,
+                RmspropConfig {
+                    lr: config.learning_rate as f32,
+                    alpha: config.rms_prop_alpha as f32,
+                    eps: config.rms_prop_eps as f32,
+                },
+            )
+        };
+        let (ad, out_dim, d_std) =
+            (nets.head.action_dim(), nets.head.output_dim(), nets.head.log_std().len());
+        let rows = config.n_steps * config.n_envs;
+        Ok(Self {
+            actor_opt: rmsprop(nets.actor.num_params()),
+            critic_opt: rmsprop(critic.num_params()),
+            log_std_opt: rmsprop(d_std),
+            rollout: RolloutBuffer::new(config.n_steps, config.n_envs, obs_dim, ad),
+            actor_cache: Cache::new(nets.actor.spec(), rows),
+            critic_cache: Cache::new(critic.spec(), rows),
+            head_batch: HeadBatch::new(&nets.head, rows),
+            advantages: vec![0.0; rows],
+            log_probs: vec![0.0; rows],
+            grad_log_probs: vec![0.0; rows],
+            grad_out: vec![0.0; rows * out_dim],
+            grad_values: vec![0.0; rows],
+            actor_grads: vec![0.0; nets.actor.num_params()],
+            critic_grads: vec![0.0; critic.num_params()],
+            log_std_grads: vec![0.0; d_std],
+            nets,
+            config,
+            rng,
+            total_steps,
+            steps_seen: 0,
+        })
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &A2cConfig {
+        &self.config
+    }
+
+    /// The actor network (the Gaussian's mean in [−1, 1] units, or the logits).
+    pub fn actor(&self) -> &Mlp {
+        &self.nets.actor
+    }
+
+    /// The critic network V(o).
+    pub fn critic(&self) -> &Mlp {
+        self.nets.critic.as_ref().expect("A2C builds a critic")
+    }
+
+    /// The state-independent log σ (empty for discrete actions).
+    pub fn log_std(&self) -> &[f32] {
+        self.nets.head.log_std()
+    }
+
+    /// The observation statistics, when observations are normalized.
+    pub fn obs_rms(&self) -> Option<&RunningMeanStd> {
+        self.nets.obs_rms.as_ref()
+    }
+
+    /// The rollout being collected.
+    pub fn rollout(&self) -> &RolloutBuffer {
+        &self.rollout
+    }
+
+    /// The learning rate of the next update.
+    fn next_learning_rate(&self) -> f64 {
+        let lr = self.config.learning_rate;
+        match self.config.learning_rate_schedule {
+            LearningRateSchedule::Constant => lr,
+            LearningRateSchedule::Linear => {
+                let done = self.steps_seen + self.rollout.len() as u64 * self.config.n_envs as u64;
+                lr * (1.0 - done as f64 / self.total_steps.max(1) as f64).max(0.0)
+            }
+        }
+    }
+
+    /// One gradient step on the full rollout (advantages computed), then empties it.
+    /// Allocates nothing.
+    ///
+    /// # Panics
+    /// If the rollout is not full.
+    pub fn update(&mut self) -> A2cStats {
+        assert!(self.rollout.is_full(), "A2c::update: collect a full rollout first");
+        let lr = self.next_learning_rate();
+        for opt in [&mut self.actor_opt, &mut self.critic_opt, &mut self.log_std_opt] {
+            opt.set_lr(lr as f32);
+        }
+        let c = &self.config;
+        let nets = &mut self.nets;
+        let (ad, out_dim) = (nets.head.action_dim(), nets.head.output_dim());
+        let critic = nets.critic.as_mut().expect("A2C builds a critic");
+        let m = c.n_steps * c.n_envs;
+        let mut stats = A2cStats {
+            explained_variance: self.rollout.explained_variance(),
+            learning_rate: lr,
+            ..A2cStats::default()
+        };
+        let (obs, actions) = (self.rollout.obs(), &self.rollout.actions()[..m * ad]);
+        let adv = &mut self.advantages[..m];
+        adv.copy_from_slice(self.rollout.advantages());
+        if c.normalize_advantage {
+            let mean = adv.iter().map(|&a| a as f64).sum::<f64>() / m as f64;
+            let var = adv.iter().map(|&a| (a as f64 - mean).powi(2)).sum::<f64>() / (m - 1) as f64;
+            let (mean, std) = (mean as f32, var.sqrt() as f32);
+            adv.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
+        }
+
+        // 3a. Policy loss −mean(Â log π_θ(a|s)) and the entropy bonus −c_H mean H.
+        let out = nets.actor.forward(obs, m, &mut self.actor_cache);
+        let log_probs = &mut self.log_probs[..m];
+        self.head_batch.log_probs(&nets.head, out, actions, log_probs);
+        let inv_m = 1.0 / m as f32;
+        let mut policy_loss = 0.0f64;
+        for ((g, &a), &lp) in self.grad_log_probs.iter_mut().zip(adv.iter()).zip(log_probs.iter()) {
+            policy_loss -= (a * lp) as f64;
+            *g = -a * inv_m;
+        }
+        stats.policy_loss = policy_loss / m as f64;
+        stats.entropy = self.head_batch.mean_entropy(&nets.head, m);
+        let grad_out = &mut self.grad_out[..m * out_dim];
+        self.head_batch.backward(
+            &nets.head,
+            out,
+            actions,
+            &self.grad_log_probs[..m],
+            c.ent_coef as f32,
+            grad_out,
+            &mut self.log_std_grads,
+        );
+        self.actor_grads.fill(0.0);
+        nets.actor.backward(&mut self.actor_cache, grad_out, &mut self.actor_grads, None);
+
+        // 3b. Value loss c_V mean (V_w(s) − R)².
+        let values = critic.forward(obs, m, &mut self.critic_cache);
+        stats.mean_value = values.iter().map(|&v| v as f64).sum::<f64>() / m as f64;
+        let grad_values = &mut self.grad_values[..m];
+        stats.value_loss = mse(values, self.rollout.returns(), None, grad_values) as f64;
+        grad_values.iter_mut().for_each(|g| *g *= c.vf_coef as f32);
+        self.critic_grads.fill(0.0);
+        critic.backward(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
+
+        // 4. One RMSprop step over all parameters after one norm clip over all of them.
+        let norm = clip_grad_norm_many(
+            &mut [&mut self.actor_grads, &mut self.critic_grads, &mut self.log_std_grads],
+            c.max_grad_norm as f32,
+        );
+        stats.grad_norm = norm as f64;
+        self.actor_opt.step(nets.actor.params_mut(), &self.actor_grads);
+        self.critic_opt.step(critic.params_mut(), &self.critic_grads);
+        self.log_std_opt.step(nets.head.log_std_mut(), &self.log_std_grads);
+
+        self.steps_seen += m as u64;
+        self.rollout.clear();
+        stats
+    }
+
+    /// The deterministic policy (the Gaussian's mean clipped and scaled, or the most probable
+    /// action), as a snapshot.
+    pub fn snapshot(&self) -> OnPolicyPolicy {
+        self.nets.snapshot("A2C")
+    }
+}
+
+/// One RMSprop state as bits.
+#[derive(Serialize, Deserialize)]
+struct RmspropBits {
+    step: u64,
+    square_avg: Vec<u32>,
+}
+
+impl RmspropBits {
+    fn of(opt: &Rmsprop) -> Self {
+        Self { step: opt.step_count(), square_avg: opt.square_avg().iter().map(|v| v.to_bits()).collect() }
+    }
+
+    fn restore(&self, into: &Rmsprop, what: &str) -> Result<Rmsprop, AgentError> {
+        if self.square_avg.len() != into.square_avg().len() {
+            return Err(AgentError::Load(format!(
+                "the saved {what} optimizer has {} values, the agent {}",
+                self.square_avg.len(),
+                into.square_avg().len()
+            )));
+        }
+        let v = self.square_avg.iter().map(|&b| f32::from_bits(b)).collect();
+        Ok(Rmsprop::from_state(*into.config(), self.step, v))
+    }
+}
+
+/// What an A2C checkpoint holds besides the networks.
+#[derive(Serialize, Deserialize)]
+struct A2cExtra {
+    head: HeadState,
+    actor_opt: RmspropBits,
+    critic_opt: RmspropBits,
+    log_std_opt: RmspropBits,
+    steps_seen: u64,
+    rng: Pcg64Mcg,
+}
+
+impl Agent for A2c {
+    fn name(&self) -> &'static str {
+        "a2c"
+    }
+    fn policy(&self) -> Box<dyn Policy> {
+        Box::new(self.snapshot())
+    }
+    fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
+        let extra = A2cExtra {
+            head: self.nets.head_state(),
+            actor_opt: RmspropBits::of(&self.actor_opt),
+            critic_opt: RmspropBits::of(&self.critic_opt),
+            log_std_opt: RmspropBits::of(&self.log_std_opt),
+            steps_seen: self.steps_seen,
+            rng: self.rng.clone(),
+        };
+        persist::save(w, &[(&self.nets.actor, None), (self.critic(), None)], &extra)
+    }
+    fn load(&mut self, r: &mut dyn Read) -> Result<(), AgentError> {
+        let (actor_spec, critic_spec) = (self.actor().spec().clone(), self.critic().spec().clone());
+        let slots = [Slot::weights("actor", &actor_spec), Slot::weights("critic", &critic_spec)];
+        let ([actor, critic], extra): (_, A2cExtra) =
+            persist::load_fixed(r, &slots).map_err(AgentError::Load)?;
+        let actor_opt = extra.actor_opt.restore(&self.actor_opt, "actor")?;
+        let critic_opt = extra.critic_opt.restore(&self.critic_opt, "critic")?;
+        let log_std_opt = extra.log_std_opt.restore(&self.log_std_opt, "log σ")?;
+        self.nets.restore_head_state(&extra.head)?;
+        self.nets.actor = actor.net;
+        self.nets.critic = Some(critic.net);
+        (self.actor_opt, self.critic_opt, self.log_std_opt) = (actor_opt, critic_opt, log_std_opt);
+        self.steps_seen = extra.steps_seen;
+        self.rng = extra.rng;
+        self.rollout.clear();
+        Ok(())
+    }
+}
+
+impl OnPolicyAgent for A2c {
+    fn rollout_spec(&self) -> RolloutSpec {
+        let c = &self.config;
+        RolloutSpec { n_envs: c.n_envs, n_steps: c.n_steps, gamma: c.gamma, gae_lambda: c.gae_lambda }
+    }
+    fn obs_dim(&self) -> usize {
+        self.nets.obs_dim()
+    }
+    fn act_dim(&self) -> usize {
+        self.nets.head.action_dim()
+    }
+    fn discrete_actions(&self) -> Option<usize> {
+        self.nets.head.discrete_actions()
+    }
+    fn rollout_mut(&mut self) -> &mut RolloutBuffer {
+        &mut self.rollout
+    }
+    fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
+        self.nets.prepare_observations(obs, out, update_stats);
+    }
+    fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
+        self.nets.act(obs, &mut self.rng, actions, log_probs, values);
+    }
+    fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
+        self.nets.predict_values(obs, out);
+    }
+    fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
+        self.nets.head.to_env_actions(actions, out);
+    }
+    fn train_on_rollout(&mut self) -> RolloutUpdate {
+        let stats = self.update();
+        RolloutUpdate { stats: UpdateStats::from(stats), gradient_steps: 1 }
+    }
+}

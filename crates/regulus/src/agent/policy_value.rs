@@ -1,0 +1,482 @@
+//! What every on-policy agent (PPO, A2C, REINFORCE) learns and acts with: a stochastic actor
+//! π_θ(a|o), an optional critic V_φ(o), and the observation statistics when observations are
+//! normalized. Stable-Baselines3's `ActorCriticPolicy` with separate networks.
+//!
+//! The actor is an MLP whose output row parameterizes the action distribution:
+//! - a `Box` action space gets a **diagonal Gaussian** `N(μ(o), diag σ²)` with a
+//!   state-independent log σ, living in [−1, 1] units; the env receives the sample clipped to
+//!   [−1, 1] and mapped onto the box (SB3's clipping, in normalized units);
+//! - a `Discrete { n }` space gets a **categorical** `softmax(z(o))` over the n actions; the
+//!   stored action is the index as f32.
+//!
+//! The deterministic policy of a trained actor is the Gaussian's mean (clipped and mapped) or
+//! the most probable action.
+
+use super::actor_critic::ActionBox;
+use super::AgentError;
+use crate::env::{EnvError, RunningMeanStd, Space};
+use crate::nn::{
+    categorical_backward, categorical_entropy, categorical_log_prob, categorical_log_probs,
+    categorical_sample, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
+    diag_gaussian_sample, orthogonal_init, Activation, Mlp, MlpSpec,
+};
+use crate::policy::{check_observation, Policy};
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+
+/// The action distribution the actor's output parameterizes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ActionHead {
+    /// A diagonal Gaussian in [−1, 1] units with a state-independent log σ, for an action box.
+    Gaussian {
+        /// The env's action box.
+        bounds: ActionBox,
+        /// log σ of every action coordinate.
+        log_std: Vec<f32>,
+    },
+    /// A categorical distribution over `n` discrete actions (the actor outputs logits).
+    Categorical {
+        /// The number of actions.
+        n: usize,
+    },
+}
+
+impl ActionHead {
+    /// The head for an env's action space; `log_std_init` is the Gaussian's initial log σ.
+    pub fn for_space(space: &Space, log_std_init: f64) -> Result<Self, AgentError> {
+        match space {
+            Space::Box { low, high } => {
+                let bounds = ActionBox::new(low, high)?;
+                let log_std = vec![log_std_init as f32; bounds.dim()];
+                Ok(Self::Gaussian { bounds, log_std })
+            }
+            Space::Discrete { n } if *n >= 2 => Ok(Self::Categorical { n: *n }),
+            Space::Discrete { n } => {
+                Err(format!("a discrete action space needs at least 2 actions to learn a choice (got {n})")
+                    .into())
+            }
+        }
+    }
+
+    /// Width of the actor's output row (the mean, or the logits).
+    pub fn output_dim(&self) -> usize {
+        match self {
+            Self::Gaussian { bounds, .. } => bounds.dim(),
+            Self::Categorical { n } => *n,
+        }
+    }
+
+    /// Values per stored action (the action vector, or one index).
+    pub fn action_dim(&self) -> usize {
+        match self {
+            Self::Gaussian { bounds, .. } => bounds.dim(),
+            Self::Categorical { .. } => 1,
+        }
+    }
+
+    /// The number of discrete actions, for a categorical head.
+    pub fn discrete_actions(&self) -> Option<usize> {
+        match self {
+            Self::Gaussian { .. } => None,
+            Self::Categorical { n } => Some(*n),
+        }
+    }
+
+    /// log σ (empty for a categorical head).
+    pub fn log_std(&self) -> &[f32] {
+        match self {
+            Self::Gaussian { log_std, .. } => log_std,
+            Self::Categorical { .. } => &[],
+        }
+    }
+
+    /// log σ, writable (empty for a categorical head).
+    pub fn log_std_mut(&mut self) -> &mut [f32] {
+        match self {
+            Self::Gaussian { log_std, .. } => log_std,
+            Self::Categorical { .. } => &mut [],
+        }
+    }
+
+    /// Maps stored actions (`rows × action_dim`) to env actions: a Gaussian sample clipped to
+    /// [−1, 1] and scaled onto the box; a categorical index as it is.
+    pub fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
+        match self {
+            Self::Gaussian { bounds, .. } => {
+                let d = bounds.dim();
+                for (a, o) in actions.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+                    for i in 0..d {
+                        o[i] = bounds.unscale(i, a[i].clamp(-1.0, 1.0) as f64);
+                    }
+                }
+            }
+            Self::Categorical { .. } => {
+                for (a, o) in actions.iter().zip(out.iter_mut()) {
+                    *o = *a as f64;
+                }
+            }
+        }
+    }
+}
+
+/// Scratch rows of a categorical head (log-probabilities of every action, sampled indices),
+/// sized for the largest batch once.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct HeadScratch {
+    log_probs: Vec<f32>,
+    indices: Vec<usize>,
+    entropies: Vec<f32>,
+}
+
+impl HeadScratch {
+    fn new(head: &ActionHead, rows: usize) -> Self {
+        match head {
+            ActionHead::Gaussian { .. } => Self::default(),
+            ActionHead::Categorical { n } => {
+                Self { log_probs: vec![0.0; rows * n], indices: vec![0; rows], entropies: vec![0.0; rows] }
+            }
+        }
+    }
+
+    fn ensure(&mut self, head: &ActionHead, rows: usize) {
+        if let ActionHead::Categorical { n } = head {
+            if self.indices.len() < rows {
+                *self = Self::new(head, rows);
+            }
+            debug_assert!(self.log_probs.len() >= rows * n);
+        }
+    }
+}
+
+/// How the actor and critic are built.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct NetsSpec<'a> {
+    /// Hidden layer widths of each network.
+    pub hidden: &'a [usize],
+    /// Hidden activation.
+    pub activation: Activation,
+    /// SB3's orthogonal initialization (gains √2, 0.01 for the actor's output, 1 for the value).
+    pub ortho_init: bool,
+    /// The Gaussian's initial log σ.
+    pub log_std_init: f64,
+    /// Whether observations are normalized by running statistics.
+    pub normalize_observations: bool,
+    /// Whether a critic V(o) is built.
+    pub critic: bool,
+}
+
+/// The actor, its action head, the critic and the observation statistics of an on-policy
+/// agent, with what acting needs.
+#[derive(Clone)]
+pub(crate) struct PolicyValue {
+    /// The actor network (Gaussian mean or logits).
+    pub actor: Mlp,
+    /// The critic V(o), when the agent has one.
+    pub critic: Option<Mlp>,
+    /// The action distribution.
+    pub head: ActionHead,
+    /// Observation statistics, when observations are normalized.
+    pub obs_rms: Option<RunningMeanStd>,
+    obs_dim: usize,
+    act_out: Vec<f32>,
+    scratch: HeadScratch,
+}
+
+impl PolicyValue {
+    /// Builds the networks for `obs_dim` observations and the env's action space, drawing the
+    /// actor's weights, then the critic's, then their orthogonal initializations from `rng`.
+    pub fn new(
+        spec: &NetsSpec,
+        obs_dim: usize,
+        action_space: &Space,
+        max_rows: usize,
+        rng: &mut Pcg64Mcg,
+    ) -> Result<Self, AgentError> {
+        let head = ActionHead::for_space(action_space, spec.log_std_init)?;
+        let mlp = |output| MlpSpec {
+            input: obs_dim,
+            hidden: spec.hidden.to_vec(),
+            output,
+            activation: spec.activation,
+            output_activation: Activation::Identity,
+            layer_norm: false,
+        };
+        let mut actor = Mlp::new(mlp(head.output_dim()), rng);
+        let mut critic = spec.critic.then(|| Mlp::new(mlp(1), rng));
+        if spec.ortho_init {
+            orthogonal_init(&mut actor, 2f64.sqrt(), 0.01, rng);
+            if let Some(c) = critic.as_mut() {
+                orthogonal_init(c, 2f64.sqrt(), 1.0, rng);
+            }
+        }
+        let rows = max_rows.max(1);
+        Ok(Self {
+            act_out: vec![0.0; rows * head.output_dim()],
+            scratch: HeadScratch::new(&head, rows),
+            obs_rms: spec.normalize_observations.then(|| RunningMeanStd::new(obs_dim)),
+            actor,
+            critic,
+            head,
+            obs_dim,
+        })
+    }
+
+    /// Observation values per row.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Turns raw observations (`rows × obs_dim`) into network inputs `out`; with observation
+    /// normalization, `update_stats` first adds them to the running statistics.
+    pub fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
+        if update_stats {
+            if let Some(rms) = self.obs_rms.as_mut() {
+                rms.update(obs);
+            }
+        }
+        prepare_obs(self.obs_rms.as_ref(), obs, out);
+    }
+
+    /// For network inputs `obs` (`rows × obs_dim`) draws actions from π (unclipped), their
+    /// log-probabilities, and — when there is a critic and `values` is not empty — V(o).
+    pub fn act(
+        &mut self,
+        obs: &[f32],
+        rng: &mut Pcg64Mcg,
+        actions: &mut [f32],
+        log_probs: &mut [f32],
+        values: &mut [f32],
+    ) {
+        let rows = obs.len() / self.obs_dim;
+        self.scratch.ensure(&self.head, rows);
+        if self.act_out.len() < rows * self.head.output_dim() {
+            self.act_out.resize(rows * self.head.output_dim(), 0.0);
+        }
+        let out = &mut self.act_out[..rows * self.head.output_dim()];
+        self.actor.predict(obs, rows, out);
+        match &self.head {
+            ActionHead::Gaussian { log_std, .. } => {
+                diag_gaussian_sample(out, log_std, rng, actions);
+                diag_gaussian_log_prob(out, log_std, actions, log_probs);
+            }
+            ActionHead::Categorical { n } => {
+                let lp = &mut self.scratch.log_probs[..rows * n];
+                categorical_log_probs(out, *n, lp);
+                let idx = &mut self.scratch.indices[..rows];
+                categorical_sample(lp, *n, rng, idx);
+                categorical_log_prob(lp, *n, idx, log_probs);
+                for (a, &i) in actions.iter_mut().zip(idx.iter()) {
+                    *a = i as f32;
+                }
+            }
+        }
+        if let (Some(critic), false) = (&self.critic, values.is_empty()) {
+            critic.predict(obs, rows, values);
+        }
+    }
+
+    /// V(o) of network inputs `obs` (`rows × obs_dim`) into `out` (`rows`); zeros without a
+    /// critic.
+    pub fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
+        match &self.critic {
+            Some(c) => c.predict(obs, out.len(), out),
+            None => out.fill(0.0),
+        }
+    }
+
+    /// The deterministic policy, as a snapshot.
+    pub fn snapshot(&self, name: &'static str) -> OnPolicyPolicy {
+        OnPolicyPolicy {
+            name,
+            actor: self.actor.clone(),
+            obs_rms: self.obs_rms.clone(),
+            head: self.head.clone(),
+            obs: vec![0.0; self.obs_dim],
+            out: vec![0.0; self.head.output_dim()],
+        }
+    }
+
+    /// The head's saved state (log σ and the observation statistics, as bits).
+    pub fn head_state(&self) -> HeadState {
+        HeadState {
+            log_std: self.head.log_std().iter().map(|x| x.to_bits()).collect(),
+            obs_rms: self.obs_rms.as_ref().map(RunningMeanStd::to_bits),
+        }
+    }
+
+    /// Restores what [`PolicyValue::head_state`] saved, checking its shape.
+    pub fn restore_head_state(&mut self, state: &HeadState) -> Result<(), AgentError> {
+        let d = self.head.log_std().len();
+        if state.log_std.len() != d {
+            return Err(AgentError::Load(format!(
+                "the saved log σ has {} values, the agent {d}",
+                state.log_std.len()
+            )));
+        }
+        if state.obs_rms.is_some() != self.obs_rms.is_some()
+            || state
+                .obs_rms
+                .as_ref()
+                .is_some_and(|(m, v, _)| m.len() != self.obs_dim || v.len() != self.obs_dim)
+        {
+            return Err(AgentError::Load(
+                "the saved observation statistics do not match normalize_observations / the observation width of the config"
+                    .into(),
+            ));
+        }
+        for (s, &b) in self.head.log_std_mut().iter_mut().zip(&state.log_std) {
+            *s = f32::from_bits(b);
+        }
+        self.obs_rms = state.obs_rms.as_ref().map(|(m, v, c)| RunningMeanStd::from_bits(m, v, *c));
+        Ok(())
+    }
+}
+
+/// The saved part of a [`PolicyValue`] that is not a network.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct HeadState {
+    pub log_std: Vec<u32>,
+    pub obs_rms: Option<(Vec<u64>, Vec<u64>, u64)>,
+}
+
+/// The log-probabilities of a batch of stored actions under the actor's output `out`, and the
+/// backward pass of a loss built from them and the entropy, for one update's minibatch.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct HeadBatch {
+    scratch: HeadScratch,
+}
+
+impl HeadBatch {
+    /// Scratch for minibatches of up to `rows` rows.
+    pub fn new(head: &ActionHead, rows: usize) -> Self {
+        Self { scratch: HeadScratch::new(head, rows) }
+    }
+
+    /// `log π(a|o)` of each row into `log_probs` (`rows`), from the actor's output `out`.
+    pub fn log_probs(&mut self, head: &ActionHead, out: &[f32], actions: &[f32], log_probs: &mut [f32]) {
+        match head {
+            ActionHead::Gaussian { log_std, .. } => diag_gaussian_log_prob(out, log_std, actions, log_probs),
+            ActionHead::Categorical { n } => {
+                let rows = log_probs.len();
+                let lp = &mut self.scratch.log_probs[..rows * n];
+                categorical_log_probs(out, *n, lp);
+                let idx = &mut self.scratch.indices[..rows];
+                for (i, &a) in idx.iter_mut().zip(actions) {
+                    *i = a as usize;
+                }
+                categorical_log_prob(lp, *n, idx, log_probs);
+            }
+        }
+    }
+
+    /// The mean entropy of the rows whose log-probabilities [`HeadBatch::log_probs`] last
+    /// computed (`rows` of them); a Gaussian's is the same for every row.
+    pub fn mean_entropy(&mut self, head: &ActionHead, rows: usize) -> f64 {
+        match head {
+            ActionHead::Gaussian { log_std, .. } => diag_gaussian_entropy(log_std) as f64,
+            ActionHead::Categorical { n } => {
+                let h = &mut self.scratch.entropies[..rows];
+                categorical_entropy(&self.scratch.log_probs[..rows * n], *n, h);
+                h.iter().map(|&v| v as f64).sum::<f64>() / rows as f64
+            }
+        }
+    }
+
+    /// Backward of `L = Σ_i g_i log π(a_i|o_i) − ent_coef · mean_i H_i` (after
+    /// [`HeadBatch::log_probs`] on the same rows): **writes** dL/d`out` (`rows × output_dim`)
+    /// and **writes** dL/dlog σ into `grad_log_std` (Gaussian only).
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward(
+        &mut self,
+        head: &ActionHead,
+        out: &[f32],
+        actions: &[f32],
+        grad_log_prob: &[f32],
+        ent_coef: f32,
+        grad_out: &mut [f32],
+        grad_log_std: &mut [f32],
+    ) {
+        match head {
+            ActionHead::Gaussian { log_std, .. } => {
+                // H = Σ log σ_i + const for every row, so −c H adds −c to every ∂L/∂log σ_i.
+                grad_log_std.fill(-ent_coef);
+                diag_gaussian_log_prob_backward(out, log_std, actions, grad_log_prob, grad_out, grad_log_std);
+            }
+            ActionHead::Categorical { n } => {
+                let rows = grad_log_prob.len();
+                let grad_entropy = &mut self.scratch.entropies[..rows];
+                grad_entropy.fill(-ent_coef / rows as f32);
+                categorical_backward(
+                    &self.scratch.log_probs[..rows * n],
+                    *n,
+                    &self.scratch.indices[..rows],
+                    grad_log_prob,
+                    if ent_coef == 0.0 { &[] } else { grad_entropy },
+                    grad_out,
+                );
+            }
+        }
+    }
+}
+
+/// Writes observations (`rows × dim`) as f32, normalized when `rms` is given.
+pub(crate) fn prepare_obs(rms: Option<&RunningMeanStd>, obs: &[f64], out: &mut [f32]) {
+    match rms {
+        Some(r) => r.normalize(obs, out),
+        None => out.iter_mut().zip(obs).for_each(|(o, v)| *o = *v as f32),
+    }
+}
+
+/// The deterministic policy of a trained on-policy actor: the Gaussian's mean μ(o) (of the
+/// normalized observation, when the agent normalizes), clipped to [−1, 1] and mapped onto the
+/// action box; or the most probable discrete action.
+#[derive(Clone)]
+pub struct OnPolicyPolicy {
+    name: &'static str,
+    actor: Mlp,
+    obs_rms: Option<RunningMeanStd>,
+    head: ActionHead,
+    obs: Vec<f32>,
+    out: Vec<f32>,
+}
+
+impl OnPolicyPolicy {
+    /// The actor network.
+    pub fn actor(&self) -> &Mlp {
+        &self.actor
+    }
+
+    /// The action head.
+    pub fn head(&self) -> &ActionHead {
+        &self.head
+    }
+}
+
+impl Policy for OnPolicyPolicy {
+    fn name(&self) -> String {
+        self.name.into()
+    }
+    fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
+        check_observation(self.obs.len(), obs)?;
+        prepare_obs(self.obs_rms.as_ref(), obs, &mut self.obs);
+        self.actor.predict(&self.obs, 1, &mut self.out);
+        match &self.head {
+            ActionHead::Gaussian { bounds, .. } => {
+                for (i, out) in action.iter_mut().enumerate() {
+                    *out = bounds.unscale(i, self.out[i].clamp(-1.0, 1.0) as f64);
+                }
+            }
+            ActionHead::Categorical { .. } => {
+                // The first of equal maxima, as torch.argmax.
+                let best = self
+                    .out
+                    .iter()
+                    .enumerate()
+                    .fold((0, f32::NEG_INFINITY), |(bi, bv), (i, &v)| if v > bv { (i, v) } else { (bi, bv) })
+                    .0;
+                action[0] = best as f64;
+            }
+        }
+        Ok(())
+    }
+}

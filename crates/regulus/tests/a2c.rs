@@ -1,0 +1,129 @@
+//! A2C (and PPO's categorical policy): learning CartPole-v1 through the discrete-action
+//! seam, bit-exact resume for both action kinds, save → load, and config errors.
+
+use regulus::agent::a2c::A2cConfig;
+use regulus::agent::AgentError;
+use regulus::train::run::{self, TrainConfig};
+use regulus::train::{evaluate, mean_std, Progress};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+fn quiet(_: &Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("regulus-a2c-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn config(env: &str, agent: &str, steps: u64, section: &str) -> TrainConfig {
+    let text = format!(
+        "env = \"{env}\"\nagent = \"{agent}\"\nseed = 1\n[loop]\ntotal_steps = {steps}\neval_every = 0\n\
+         checkpoint_every = 0\n{section}"
+    );
+    TrainConfig::from_toml(&text).unwrap()
+}
+
+/// Trains `config` into a scratch directory and returns the trained policy's mean return over
+/// 10 evaluation episodes.
+fn train_and_evaluate(name: &str, config: &TrainConfig) -> f64 {
+    let dir = scratch(name);
+    run::start(config, &dir, &mut quiet).unwrap();
+    let mut trained = run::load_policy(&dir).unwrap();
+    let returns = evaluate(trained.env.as_mut(), trained.policy.as_mut(), 10, 777).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    mean_std(&returns).0
+}
+
+#[test]
+fn a2c_learns_cartpole_v1() {
+    // SB3's A2C defaults on 8 copies (the zoo's setting) with [32, 32] networks, 100 000 steps:
+    // measured 432.6 for this seed. A random policy holds CartPole for about 22 steps, and a
+    // policy gradient of the wrong sign drives it below that.
+    let c = config("CartPole-v1", "a2c", 100_000, "[a2c]\nn_envs = 8\nhidden = [32, 32]\n");
+    let mean = train_and_evaluate("cartpole", &c);
+    assert!(mean >= 300.0, "A2C on CartPole-v1 after 100 000 steps: {mean}");
+}
+
+#[test]
+fn ppo_learns_cartpole_v1_with_a_categorical_policy() {
+    // SB3's PPO defaults (n_steps 2048, 10 epochs of 64) on one copy, 50 000 steps.
+    let c = config("CartPole-v1", "ppo", 50_000, "[ppo]\nn_envs = 1\n");
+    let mean = train_and_evaluate("ppo-cartpole", &c);
+    assert!(mean >= 300.0, "PPO on CartPole-v1 after 50 000 steps: {mean}");
+}
+
+/// A run of `total` steps straight and one interrupted after `stop` steps and resumed must
+/// leave the same files (the interrupted run resumes from its last periodic checkpoint).
+fn interrupted_run_resumes_exactly(env: &str, section: &str, stop: u64, total: u64) {
+    let text = format!(
+        "env = \"{env}\"\nagent = \"a2c\"\nseed = 4\n[loop]\ntotal_steps = {total}\neval_every = 400\n\
+         eval_episodes = 1\ncheckpoint_every = 480\n{section}"
+    );
+    let c = TrainConfig::from_toml(&text).unwrap();
+    let (a, b) = (scratch(&format!("straight-{env}")), scratch(&format!("split-{env}")));
+    run::start(&c, &a, &mut quiet).unwrap();
+    let s = run::start(&c, &b, &mut |p: &Progress| {
+        if p.step >= stop {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert!(s.interrupted, "{s:?}");
+    run::resume(&b, None, &mut quiet).unwrap();
+    for f in ["checkpoint.bin", "episodes.csv", "updates.csv", "evaluations.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x.len() > 40, "{env}: {f} is nearly empty");
+        assert!(x == y, "{env}: {f} differs after resume");
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
+}
+
+#[test]
+fn resume_is_bit_exact_for_discrete_and_continuous_actions() {
+    interrupted_run_resumes_exactly(
+        "CartPole-v1",
+        "[a2c]\nn_envs = 4\nn_steps = 6\nhidden = [8]\n",
+        1300,
+        2400,
+    );
+    let pendulum = "[a2c]\nn_envs = 2\nn_steps = 8\nhidden = [8]\nnormalize_observations = true\n\
+                    learning_rate_schedule = \"linear\"\n";
+    interrupted_run_resumes_exactly("Pendulum-v1", pendulum, 1300, 2400);
+}
+
+#[test]
+fn a_saved_agent_loads_only_into_its_own_config() {
+    let dir = scratch("load");
+    let c =
+        config("Pendulum-v1", "a2c", 256, "[a2c]\nn_envs = 2\nhidden = [8]\nnormalize_observations = true\n");
+    run::start(&c, &dir, &mut quiet).unwrap();
+    let mut text = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    text = text.replace("normalize_observations = true", "normalize_observations = false");
+    std::fs::write(dir.join("config.toml"), text).unwrap();
+    let err = run::load_policy(&dir).err().expect("the statistics do not fit the config");
+    assert!(err.to_string().contains("normalize_observations"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_settings_are_named() {
+    for (config, setting) in [
+        (A2cConfig { n_steps: 0, ..A2cConfig::default() }, "a2c.n_envs and a2c.n_steps"),
+        (A2cConfig { rms_prop_alpha: 1.0, ..A2cConfig::default() }, "a2c.rms_prop_alpha"),
+        (A2cConfig { rms_prop_eps: 0.0, ..A2cConfig::default() }, "a2c.rms_prop_eps"),
+        (A2cConfig { gae_lambda: 1.5, ..A2cConfig::default() }, "a2c.gae_lambda"),
+        (A2cConfig { max_grad_norm: 0.0, ..A2cConfig::default() }, "a2c.max_grad_norm"),
+    ] {
+        let err = config.validate().unwrap_err();
+        assert!(matches!(&err, AgentError::Config(m) if m.starts_with(setting)), "{err}");
+    }
+    let err =
+        TrainConfig::from_toml("env = \"CartPole-v1\"\nagent = \"a2c\"\n[ppo]\nn_steps = 8\n").unwrap_err();
+    assert!(err.to_string().contains("[ppo] section"), "{err}");
+}
