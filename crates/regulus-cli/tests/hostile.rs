@@ -157,7 +157,7 @@ fn a_closed_pipe_ends_the_output_quietly() {
 }
 
 /// Words a command line is drawn from: every subcommand, their flags, and hostile values.
-const WORDS: [&str; 49] = [
+const WORDS: [&str; 50] = [
     "train",
     "eval",
     "simulate",
@@ -197,6 +197,7 @@ const WORDS: [&str; 49] = [
     "dqn",
     "ppo",
     "a2c",
+    "reinforce",
     "gridworld",
     "vi",
     "0",

@@ -33,6 +33,10 @@ fn tiny(agent: &str) -> TrainConfig {
     let (env, section) = match agent {
         "dqn" => ("CartPole-v1", "[dqn]\nhidden = [8]\nbatch_size = 16\n".to_string()),
         "a2c" => ("CartPole-v1", "[a2c]\nhidden = [8]\nn_envs = 2\nn_steps = 8\n".to_string()),
+        "reinforce" => (
+            "CartPole-v1",
+            "[reinforce]\nhidden = [8]\nepisodes_per_update = 2\nbaseline = \"value\"\n".to_string(),
+        ),
         "ppo" => (
             "Pendulum-v1",
             "[ppo]\nhidden = [8]\nn_envs = 2\nn_steps = 64\nbatch_size = 32\nn_epochs = 1\n".to_string(),
@@ -161,7 +165,7 @@ fn crc32c(data: &[u8]) -> u32 {
     !crc
 }
 
-const AGENTS: [&str; 7] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c"];
+const AGENTS: [&str; 8] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c", "reinforce"];
 
 #[test]
 fn every_agents_checkpoint_round_trips_and_ends_with_its_crc32c() {

@@ -453,7 +453,13 @@ impl Agent for A2c {
 impl OnPolicyAgent for A2c {
     fn rollout_spec(&self) -> RolloutSpec {
         let c = &self.config;
-        RolloutSpec { n_envs: c.n_envs, n_steps: c.n_steps, gamma: c.gamma, gae_lambda: c.gae_lambda }
+        RolloutSpec {
+            n_envs: c.n_envs,
+            n_steps: c.n_steps,
+            episodes: None,
+            gamma: c.gamma,
+            gae_lambda: c.gae_lambda,
+        }
     }
     fn obs_dim(&self) -> usize {
         self.nets.obs_dim()

@@ -11,6 +11,7 @@ pub mod dqn;
 mod persist;
 pub mod policy_value;
 pub mod ppo;
+pub mod reinforce;
 pub mod sac;
 pub mod td3;
 
@@ -97,8 +98,12 @@ pub trait OffPolicyAgent: Agent {
 pub struct RolloutSpec {
     /// Env copies stepped side by side.
     pub n_envs: usize,
-    /// Steps per copy in one rollout.
+    /// Steps per copy in one rollout; for a rollout of whole episodes, only the room the
+    /// buffer starts with.
     pub n_steps: usize,
+    /// When set, a rollout is this many whole episodes (of the one env copy) instead of
+    /// `n_steps` steps: it ends at the step that ends the last of them (REINFORCE).
+    pub episodes: Option<usize>,
     /// The discount γ of the returns (and of the time-limit bootstrap).
     pub gamma: f64,
     /// λ of the generalized advantage estimates.

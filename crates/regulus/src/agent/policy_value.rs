@@ -238,7 +238,7 @@ impl PolicyValue {
     }
 
     /// For network inputs `obs` (`rows × obs_dim`) draws actions from π (unclipped), their
-    /// log-probabilities, and — when there is a critic and `values` is not empty — V(o).
+    /// log-probabilities, and — unless `values` is empty — V(o) (0 without a critic).
     pub fn act(
         &mut self,
         obs: &[f32],
@@ -270,8 +270,10 @@ impl PolicyValue {
                 }
             }
         }
-        if let (Some(critic), false) = (&self.critic, values.is_empty()) {
-            critic.predict(obs, rows, values);
+        match (&self.critic, values.is_empty()) {
+            (Some(critic), false) => critic.predict(obs, rows, values),
+            (None, false) => values.fill(0.0),
+            (_, true) => {}
         }
     }
 

@@ -51,10 +51,14 @@ pub fn compute_gae(
     }
 }
 
-/// One rollout of T steps of N env copies, stored step-major in preallocated arrays.
+/// One rollout of T steps of N env copies, stored step-major in preallocated arrays; or, for
+/// agents that learn from whole episodes, as many steps as the episodes take
+/// ([`RolloutBuffer::growable`]).
 #[derive(Debug, Clone)]
 pub struct RolloutBuffer {
     n_steps: usize,
+    /// Whether a push beyond `n_steps` grows the arrays instead of being refused.
+    growable: bool,
     n_envs: usize,
     obs_dim: usize,
     act_dim: usize,
@@ -75,6 +79,7 @@ impl RolloutBuffer {
         let n = n_steps * n_envs;
         Self {
             n_steps,
+            growable: false,
             n_envs,
             obs_dim,
             act_dim,
@@ -88,6 +93,12 @@ impl RolloutBuffer {
             advantages: vec![0.0; n],
             returns: vec![0.0; n],
         }
+    }
+
+    /// A buffer that starts with room for `n_steps` steps and grows as steps are pushed: for
+    /// rollouts of whole episodes, whose length is not known in advance.
+    pub fn growable(n_steps: usize, n_envs: usize, obs_dim: usize, act_dim: usize) -> Self {
+        Self { growable: true, ..Self::new(n_steps.max(1), n_envs, obs_dim, act_dim) }
     }
 
     /// Empties the buffer (nothing is freed).
@@ -105,9 +116,33 @@ impl RolloutBuffer {
         self.len == 0
     }
 
-    /// Whether all `n_steps` steps are stored.
+    /// Whether all `n_steps` steps are stored (a growable buffer is never full).
     pub fn is_full(&self) -> bool {
-        self.len == self.n_steps
+        !self.growable && self.len == self.n_steps
+    }
+
+    /// Env copies per step.
+    pub fn n_envs(&self) -> usize {
+        self.n_envs
+    }
+
+    /// Doubles the room of a growable buffer.
+    fn grow(&mut self) {
+        let steps = self.n_steps * 2;
+        let n = steps * self.n_envs;
+        self.obs.resize(n * self.obs_dim, 0.0);
+        self.actions.resize(n * self.act_dim, 0.0);
+        for v in [
+            &mut self.log_probs,
+            &mut self.values,
+            &mut self.rewards,
+            &mut self.dones,
+            &mut self.advantages,
+            &mut self.returns,
+        ] {
+            v.resize(n, 0.0);
+        }
+        self.n_steps = steps;
     }
 
     /// Stores one step of every copy: the observations the actions were chosen on
@@ -125,6 +160,9 @@ impl RolloutBuffer {
         rewards: &[f32],
         dones: &[bool],
     ) {
+        if self.len == self.n_steps && self.growable {
+            self.grow();
+        }
         assert!(self.len < self.n_steps, "RolloutBuffer::push: the buffer is full");
         let (n, t) = (self.n_envs, self.len);
         let rows = t * n..(t + 1) * n;
@@ -141,48 +179,59 @@ impl RolloutBuffer {
 
     /// Computes advantages and returns of the full buffer by [`compute_gae`], with
     /// `last_values` = V of the observations after the last step.
+    /// A growable buffer computes them over the steps it holds.
     pub fn compute_returns_and_advantages(&mut self, last_values: &[f32], gamma: f32, lambda: f32) {
-        assert!(self.is_full(), "RolloutBuffer: compute advantages of a full rollout");
+        assert!(
+            self.is_full() || (self.growable && self.len > 0),
+            "RolloutBuffer: compute advantages of a full rollout"
+        );
+        let rows = self.len * self.n_envs;
         compute_gae(
-            &self.rewards,
-            &self.values,
-            &self.dones,
+            &self.rewards[..rows],
+            &self.values[..rows],
+            &self.dones[..rows],
             last_values,
             self.n_envs,
             gamma,
             lambda,
-            &mut self.advantages,
-            &mut self.returns,
+            &mut self.advantages[..rows],
+            &mut self.returns[..rows],
         );
     }
 
-    /// Observations the actions were chosen on, step-major (`obs_dim` values per row).
+    /// Observations the actions were chosen on, step-major (`obs_dim` values per row), of the
+    /// steps stored.
     pub fn obs(&self) -> &[f32] {
-        &self.obs
+        &self.obs[..self.len * self.n_envs * self.obs_dim]
     }
     /// Unclipped actions, step-major (`act_dim` values per row).
     pub fn actions(&self) -> &[f32] {
-        &self.actions
+        &self.actions[..self.len * self.n_envs * self.act_dim]
     }
     /// Log-probabilities of the actions under the collecting policy.
     pub fn log_probs(&self) -> &[f32] {
-        &self.log_probs
+        &self.log_probs[..self.len * self.n_envs]
     }
     /// Rewards, step-major.
     pub fn rewards(&self) -> &[f32] {
-        &self.rewards
+        &self.rewards[..self.len * self.n_envs]
     }
     /// Value estimates at collection time, step-major.
     pub fn values(&self) -> &[f32] {
-        &self.values
+        &self.values[..self.len * self.n_envs]
     }
     /// Advantages Â (after [`RolloutBuffer::compute_returns_and_advantages`]).
     pub fn advantages(&self) -> &[f32] {
-        &self.advantages
+        &self.advantages[..self.len * self.n_envs]
     }
     /// Returns R̂ = Â + V.
     pub fn returns(&self) -> &[f32] {
-        &self.returns
+        &self.returns[..self.len * self.n_envs]
+    }
+
+    /// Done flags (1 where the step ended an episode), step-major.
+    pub fn dones(&self) -> &[f32] {
+        &self.dones[..self.len * self.n_envs]
     }
 
     /// `1 − Var(R̂ − V) / Var(R̂)` over the stored steps (NaN when Var(R̂) = 0), SB3's

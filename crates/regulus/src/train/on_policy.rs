@@ -2,7 +2,9 @@
 //! Algorithm 1) on a [`VecEnv`], SB3's `OnPolicyAlgorithm`, with the evaluation, metrics and
 //! checkpoints of the off-policy loop ([`super::off_policy`]):
 //!
-//! 1. **rollout**: run the current policy for `n_steps` steps in each of the `n_envs` copies;
+//! 1. **rollout**: run the current policy for `n_steps` steps in each of the `n_envs` copies
+//!    (or, for an agent that learns from whole episodes, until the one copy has ended
+//!    [`RolloutSpec::episodes`] episodes);
 //!    the env receives the clipped, scaled action, the buffer keeps the unclipped one. When a
 //!    copy's episode is *truncated* (and not terminated), `γ · V(final observation)` is added
 //!    to that step's reward (SB3's bootstrap), so the time limit does not read as a terminal
@@ -124,6 +126,12 @@ pub fn train(
 
 fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) -> Result<(), TrainError> {
     let (n, od, ad) = (spec.n_envs, agent.obs_dim(), agent.act_dim());
+    if spec.episodes.is_some_and(|k| k == 0 || n != 1) {
+        return Err(TrainError::Config(format!(
+            "{} collects whole episodes: it needs one env copy and at least one episode per rollout",
+            agent.name()
+        )));
+    }
     if envs.num_envs() != n {
         return Err(TrainError::Config(format!(
             "the vector env has {} copies but the agent collects from n_envs = {n}",
@@ -161,6 +169,8 @@ fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) ->
 /// The buffers of one rollout, allocated once, and the episodes in progress in each copy.
 struct Collector {
     n: usize,
+    /// Whole episodes per rollout, when the agent learns from episodes (else `n_steps` steps).
+    episodes: Option<usize>,
     /// Whether the env takes action indices (`Action::Discrete`).
     discrete: bool,
     n_steps: usize,
@@ -193,6 +203,7 @@ impl Collector {
         let n = spec.n_envs;
         Self {
             n,
+            episodes: spec.episodes,
             discrete,
             n_steps: spec.n_steps,
             ad,
@@ -233,7 +244,8 @@ impl Collector {
         Ok(())
     }
 
-    /// Steps every copy `n_steps` times with the agent's policy into its rollout buffer,
+    /// Steps every copy `n_steps` times (or until the episodes of a whole-episode rollout have
+    /// ended) with the agent's policy into its rollout buffer,
     /// logging the episodes that end.
     fn collect(
         &mut self,
@@ -243,7 +255,15 @@ impl Collector {
         mut log: Option<&mut MetricsLog>,
     ) -> Result<(), TrainError> {
         let (n, ad) = (self.n, self.ad);
-        for _ in 0..self.n_steps {
+        let mut ended = 0usize;
+        for t in 0.. {
+            let enough = match self.episodes {
+                Some(k) => ended >= k,
+                None => t == self.n_steps,
+            };
+            if enough {
+                break;
+            }
             agent.act(&self.obs, &mut self.actions, &mut self.log_probs, &mut self.values);
             agent.to_env_actions(&self.actions, &mut self.env_actions);
             let mut refs = recycle(std::mem::take(&mut self.spare_actions));
@@ -281,6 +301,7 @@ impl Collector {
                 self.episode_returns[i] += self.raw_rewards[i];
                 self.episode_lens[i] += 1;
                 if self.dones[i] {
+                    ended += 1;
                     state.episodes += 1;
                     self.last_return = self.episode_returns[i];
                     let record = EpisodeRecord {

@@ -17,6 +17,7 @@ use crate::agent::a2c::{A2c, A2cConfig};
 use crate::agent::ddpg::{Ddpg, DdpgConfig};
 use crate::agent::dqn::{Dqn, DqnConfig};
 use crate::agent::ppo::{Ppo, PpoConfig};
+use crate::agent::reinforce::{Reinforce, ReinforceConfig};
 use crate::agent::sac::{Sac, SacConfig};
 use crate::agent::td3::{Td3, Td3Config};
 use crate::agent::{Agent, OffPolicyAgent, OnPolicyAgent};
@@ -49,11 +50,13 @@ pub enum AgentConfig {
     Ppo(PpoConfig),
     /// A2C, trained by the on-policy loop.
     A2c(A2cConfig),
+    /// REINFORCE, trained by the on-policy loop on whole episodes.
+    Reinforce(ReinforceConfig),
 }
 
 /// The agents `regulus train` knows. `ddpg-per` is DDPG with rank-based prioritized replay
 /// (survey §3.2) unless the config names another buffer.
-pub const AGENTS: [&str; 7] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c"];
+pub const AGENTS: [&str; 8] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c", "reinforce"];
 
 impl AgentConfig {
     /// The agent `name` with its default hyperparameters.
@@ -66,6 +69,7 @@ impl AgentConfig {
             "sac" => Self::Sac(SacConfig::default()),
             "ppo" => Self::Ppo(PpoConfig::default()),
             "a2c" => Self::A2c(A2cConfig::default()),
+            "reinforce" => Self::Reinforce(ReinforceConfig::default()),
             other => {
                 return Err(TrainError::Config(format!(
                     "unknown agent `{other}`; known agents: {}",
@@ -85,6 +89,7 @@ impl AgentConfig {
             Self::Sac(_) => "sac",
             Self::Ppo(_) => "ppo",
             Self::A2c(_) => "a2c",
+            Self::Reinforce(_) => "reinforce",
         }
     }
 
@@ -105,6 +110,7 @@ impl AgentConfig {
             Self::Sac(c) => c.validate(),
             Self::Ppo(c) => c.validate(),
             Self::A2c(c) => c.validate(),
+            Self::Reinforce(c) => c.validate(),
         }
         .map_err(TrainError::from)
     }
@@ -118,6 +124,7 @@ impl AgentConfig {
             Self::Sac(c) => c.gamma,
             Self::Ppo(c) => c.gamma,
             Self::A2c(c) => c.gamma,
+            Self::Reinforce(c) => c.gamma,
         }
     }
 
@@ -178,6 +185,8 @@ struct TrainConfigFile {
     ppo: Option<PpoConfig>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     a2c: Option<A2cConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    reinforce: Option<ReinforceConfig>,
 }
 
 impl TryFrom<TrainConfigFile> for TrainConfig {
@@ -195,6 +204,7 @@ impl TryFrom<TrainConfigFile> for TrainConfig {
             ("sac", f.sac.is_some()),
             ("ppo", f.ppo.is_some()),
             ("a2c", f.a2c.is_some()),
+            ("reinforce", f.reinforce.is_some()),
         ];
         let own = agent.section();
         if let Some((other, _)) = sections.iter().find(|(name, set)| *set && *name != own) {
@@ -211,6 +221,7 @@ impl TryFrom<TrainConfigFile> for TrainConfig {
             AgentConfig::Sac(d) => AgentConfig::Sac(f.sac.unwrap_or(d)),
             AgentConfig::Ppo(d) => AgentConfig::Ppo(f.ppo.unwrap_or(d)),
             AgentConfig::A2c(d) => AgentConfig::A2c(f.a2c.unwrap_or(d)),
+            AgentConfig::Reinforce(d) => AgentConfig::Reinforce(f.reinforce.unwrap_or(d)),
         };
         let mut replay = f.replay;
         if matches!(agent, AgentConfig::DdpgPer(_)) && replay == ReplayConfig::Uniform {
@@ -244,6 +255,7 @@ impl From<TrainConfig> for TrainConfigFile {
             sac: None,
             ppo: None,
             a2c: None,
+            reinforce: None,
         };
         match c.agent {
             AgentConfig::Dqn(d) => f.dqn = Some(d),
@@ -252,6 +264,7 @@ impl From<TrainConfig> for TrainConfigFile {
             AgentConfig::Sac(d) => f.sac = Some(d),
             AgentConfig::Ppo(d) => f.ppo = Some(d),
             AgentConfig::A2c(d) => f.a2c = Some(d),
+            AgentConfig::Reinforce(d) => f.reinforce = Some(d),
         }
         f
     }
@@ -280,7 +293,7 @@ impl TrainConfig {
             AgentConfig::Ddpg(c) | AgentConfig::DdpgPer(c) => Some(c.batch_size),
             AgentConfig::Td3(c) => Some(c.batch_size),
             AgentConfig::Sac(c) => Some(c.batch_size),
-            AgentConfig::Ppo(_) | AgentConfig::A2c(_) => None,
+            AgentConfig::Ppo(_) | AgentConfig::A2c(_) | AgentConfig::Reinforce(_) => None,
         };
         match batch {
             Some(batch) if batch > self.loop_config.buffer_size => Err(TrainError::Config(format!(
@@ -353,6 +366,10 @@ impl TrainConfig {
             AgentConfig::A2c(cfg) => {
                 let a2c = A2c::new(cfg.clone(), obs_dim, env.action_space(), steps, seed)?;
                 Ok(Learner::OnPolicy(Box::new(a2c)))
+            }
+            AgentConfig::Reinforce(cfg) => {
+                let agent = Reinforce::new(cfg.clone(), obs_dim, env.action_space(), seed)?;
+                Ok(Learner::OnPolicy(Box::new(agent)))
             }
         }
     }

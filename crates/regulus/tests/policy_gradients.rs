@@ -1,5 +1,6 @@
-//! A2C (and PPO's categorical policy): learning CartPole-v1 through the discrete-action
-//! seam, bit-exact resume for both action kinds, save → load, and config errors.
+//! The on-policy policy-gradient family beside PPO — A2C and REINFORCE (and PPO's categorical
+//! policy): learning CartPole-v1 through the discrete-action seam, bit-exact resume for both
+//! action kinds, save → load, and config errors.
 
 use regulus::agent::a2c::A2cConfig;
 use regulus::agent::AgentError;
@@ -126,4 +127,44 @@ fn bad_settings_are_named() {
     let err =
         TrainConfig::from_toml("env = \"CartPole-v1\"\nagent = \"a2c\"\n[ppo]\nn_steps = 8\n").unwrap_err();
     assert!(err.to_string().contains("[ppo] section"), "{err}");
+}
+
+#[test]
+fn reinforce_learns_cartpole_v1_with_and_without_a_baseline() {
+    // Eight whole episodes per update, Adam 1e-3, [64, 64]; measured over the first 40 000
+    // steps: both reach 400–500 (seed 1). A random policy scores about 22, and a gradient of
+    // the wrong sign drives the return below that.
+    for baseline in ["none", "value"] {
+        let c =
+            config("CartPole-v1", "reinforce", 40_000, &format!("[reinforce]\nbaseline = \"{baseline}\"\n"));
+        let mean = train_and_evaluate(&format!("reinforce-{baseline}"), &c);
+        assert!(mean >= 300.0, "REINFORCE (baseline {baseline}) on CartPole-v1 after 40 000 steps: {mean}");
+    }
+}
+
+#[test]
+fn reinforce_resumes_bit_exactly() {
+    let dir = |n: &str| scratch(&format!("reinforce-{n}"));
+    let text = "env = \"Pendulum-v1\"\nagent = \"reinforce\"\nseed = 2\n[loop]\ntotal_steps = 3000\neval_every = 800\n\
+                eval_episodes = 1\ncheckpoint_every = 800\n[reinforce]\nhidden = [8]\nepisodes_per_update = 2\n\
+                baseline = \"value\"\nreward_to_go = false\nnormalize_returns = true\n";
+    let c = TrainConfig::from_toml(text).unwrap();
+    let (a, b) = (dir("straight"), dir("split"));
+    run::start(&c, &a, &mut quiet).unwrap();
+    let s = run::start(&c, &b, &mut |p: &Progress| {
+        if p.step >= 1700 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert!(s.interrupted, "{s:?}");
+    run::resume(&b, None, &mut quiet).unwrap();
+    for f in ["checkpoint.bin", "episodes.csv", "updates.csv", "evaluations.csv"] {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs after resume");
+    }
+    let _ = std::fs::remove_dir_all(&a);
+    let _ = std::fs::remove_dir_all(&b);
 }
