@@ -94,7 +94,7 @@ fn resume_is_bit_exact_for_discrete_and_continuous_actions() {
         2400,
     );
     let pendulum = "[a2c]\nn_envs = 2\nn_steps = 8\nhidden = [8]\nnormalize_observations = true\n\
-                    learning_rate_schedule = \"linear\"\n";
+                    normalize_rewards = true\nlearning_rate_schedule = \"linear\"\n";
     interrupted_run_resumes_exactly("Pendulum-v1", pendulum, 1300, 2400);
 }
 

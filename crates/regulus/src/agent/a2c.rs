@@ -78,6 +78,9 @@ pub struct A2cConfig {
     pub normalize_advantage: bool,
     /// Normalize observations by running statistics (SB3's `VecNormalize`; default false).
     pub normalize_observations: bool,
+    /// Scale rewards by a running estimate of the discounted return's spread (SB3's
+    /// `VecNormalize(norm_reward=True)`, with this config's γ; default false).
+    pub normalize_rewards: bool,
     /// Initial log σ of every action coordinate, in [−1, 1] action units (default 0).
     pub log_std_init: f64,
     /// Orthogonal initialization, as SB3's `ortho_init` (default true).
@@ -102,6 +105,7 @@ impl Default for A2cConfig {
             rms_prop_eps: 1e-5,
             normalize_advantage: false,
             normalize_observations: false,
+            normalize_rewards: false,
             log_std_init: 0.0,
             ortho_init: true,
         }
@@ -208,6 +212,7 @@ impl A2c {
             log_std_init: config.log_std_init,
             normalize_observations: config.normalize_observations,
             critic: true,
+            reward_scaling: config.normalize_rewards.then_some((config.n_envs, config.gamma)),
         };
         let nets = PolicyValue::new(&spec, obs_dim, space, config.n_envs, &mut rng)?;
         let critic = nets.critic.as_ref().expect("A2C builds a critic");
@@ -481,6 +486,12 @@ impl OnPolicyAgent for A2c {
     }
     fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
         self.nets.predict_values(obs, out);
+    }
+    fn learning_rewards(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
+        self.nets.learning_rewards(raw, dones, out);
+    }
+    fn on_restart(&mut self) {
+        self.nets.restart_episodes();
     }
     fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
         self.nets.head.to_env_actions(actions, out);

@@ -142,6 +142,16 @@ pub trait OnPolicyAgent: Agent {
     fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]);
     /// The actions the env receives: clipped and scaled onto the action box.
     fn to_env_actions(&self, actions: &[f32], out: &mut [f64]);
+    /// The rewards the agent learns from, for one vector step's raw rewards and done flags
+    /// (scaled where the agent normalizes rewards); the default converts them to f32.
+    fn learning_rewards(&mut self, raw: &[f64], _dones: &[bool], out: &mut [f32]) {
+        for (o, &r) in out.iter_mut().zip(raw) {
+            *o = r as f32;
+        }
+    }
+    /// Called when the loop starts new episodes in every copy (the reward scaling's returns
+    /// in progress end there). The default does nothing.
+    fn on_restart(&mut self) {}
     /// Value estimates of prepared observations.
     fn predict_values(&self, obs: &[f32], out: &mut [f32]);
     /// The rollout being collected.

@@ -163,6 +163,8 @@ pub(crate) struct NetsSpec<'a> {
     pub normalize_observations: bool,
     /// Whether a critic V(o) is built.
     pub critic: bool,
+    /// Reward scaling for `(n_envs, γ)` copies, when rewards are normalized.
+    pub reward_scaling: Option<(usize, f64)>,
 }
 
 /// The actor, its action head, the critic and the observation statistics of an on-policy
@@ -177,6 +179,8 @@ pub(crate) struct PolicyValue {
     pub head: ActionHead,
     /// Observation statistics, when observations are normalized.
     pub obs_rms: Option<RunningMeanStd>,
+    /// Reward scaling, when rewards are normalized.
+    pub reward_scaler: Option<RewardScaler>,
     obs_dim: usize,
     act_out: Vec<f32>,
     scratch: HeadScratch,
@@ -214,6 +218,7 @@ impl PolicyValue {
             act_out: vec![0.0; rows * head.output_dim()],
             scratch: HeadScratch::new(&head, rows),
             obs_rms: spec.normalize_observations.then(|| RunningMeanStd::new(obs_dim)),
+            reward_scaler: spec.reward_scaling.map(|(n, gamma)| RewardScaler::new(n, gamma)),
             actor,
             critic,
             head,
@@ -277,6 +282,21 @@ impl PolicyValue {
         }
     }
 
+    /// The rewards to learn from (see [`crate::agent::OnPolicyAgent::learning_rewards`]).
+    pub fn learning_rewards(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
+        match self.reward_scaler.as_mut() {
+            Some(s) => s.scale(raw, dones, out),
+            None => out.iter_mut().zip(raw).for_each(|(o, &r)| *o = r as f32),
+        }
+    }
+
+    /// New episodes in every copy: the returns in progress of the reward scaling end.
+    pub fn restart_episodes(&mut self) {
+        if let Some(s) = self.reward_scaler.as_mut() {
+            s.restart();
+        }
+    }
+
     /// V(o) of network inputs `obs` (`rows × obs_dim`) into `out` (`rows`); zeros without a
     /// critic.
     pub fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
@@ -303,6 +323,7 @@ impl PolicyValue {
         HeadState {
             log_std: self.head.log_std().iter().map(|x| x.to_bits()).collect(),
             obs_rms: self.obs_rms.as_ref().map(RunningMeanStd::to_bits),
+            reward_scaler: self.reward_scaler.as_ref().map(RewardScaler::to_bits),
         }
     }
 
@@ -329,9 +350,88 @@ impl PolicyValue {
         for (s, &b) in self.head.log_std_mut().iter_mut().zip(&state.log_std) {
             *s = f32::from_bits(b);
         }
+        match (self.reward_scaler.as_mut(), &state.reward_scaler) {
+            (Some(s), Some(bits)) => s.restore(bits)?,
+            (None, None) => {}
+            _ => {
+                return Err(AgentError::Load(
+                    "the saved reward statistics do not match normalize_rewards of the config".into(),
+                ))
+            }
+        }
         self.obs_rms = state.obs_rms.as_ref().map(|(m, v, c)| RunningMeanStd::from_bits(m, v, *c));
         Ok(())
     }
+}
+
+/// Reward scaling by a running estimate of the spread of the discounted return, as SB3's
+/// `VecNormalize(norm_reward=True)`: each copy keeps its return `R ← γ R + r` (reset when its
+/// episode ends, and when the loop starts new episodes), the statistics take every step's
+/// returns, and the reward the agent learns from is `clip(r / √(Var R + 1e-8), ±10)`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct RewardScaler {
+    rms: RunningMeanStd,
+    returns: Vec<f64>,
+    gamma: f64,
+}
+
+impl RewardScaler {
+    /// A scaler for `n_envs` copies discounting with `gamma`.
+    pub fn new(n_envs: usize, gamma: f64) -> Self {
+        Self { rms: RunningMeanStd::new(1), returns: vec![0.0; n_envs], gamma }
+    }
+
+    /// Scales one vector step's raw rewards into `out`, updating the statistics first.
+    pub fn scale(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
+        for (r, &x) in self.returns.iter_mut().zip(raw) {
+            *r = *r * self.gamma + x;
+        }
+        self.rms.update(&self.returns);
+        let std = (self.rms.var()[0] + 1e-8).sqrt();
+        for ((o, &x), (r, &done)) in out.iter_mut().zip(raw).zip(self.returns.iter_mut().zip(dones)) {
+            *o = (x / std).clamp(-CLIP_REWARD, CLIP_REWARD) as f32;
+            if done {
+                *r = 0.0;
+            }
+        }
+    }
+
+    /// Forgets the returns in progress (the loop has started new episodes).
+    pub fn restart(&mut self) {
+        self.returns.fill(0.0);
+    }
+
+    /// The state as bits: the statistics and the returns in progress.
+    pub fn to_bits(&self) -> RewardScalerBits {
+        RewardScalerBits {
+            rms: self.rms.to_bits(),
+            returns: self.returns.iter().map(|v| v.to_bits()).collect(),
+        }
+    }
+
+    /// Restores [`RewardScaler::to_bits`], checking its shape.
+    pub fn restore(&mut self, bits: &RewardScalerBits) -> Result<(), AgentError> {
+        if bits.returns.len() != self.returns.len() || bits.rms.0.len() != 1 || bits.rms.1.len() != 1 {
+            return Err(AgentError::Load(format!(
+                "the saved reward statistics are for {} env copies, the config has {}",
+                bits.returns.len(),
+                self.returns.len()
+            )));
+        }
+        self.rms = RunningMeanStd::from_bits(&bits.rms.0, &bits.rms.1, bits.rms.2);
+        self.returns = bits.returns.iter().map(|&b| f64::from_bits(b)).collect();
+        Ok(())
+    }
+}
+
+/// Scaled rewards are clipped to ±this (SB3's `VecNormalize` `clip_reward`).
+const CLIP_REWARD: f64 = 10.0;
+
+/// A [`RewardScaler`]'s saved state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct RewardScalerBits {
+    rms: (Vec<u64>, Vec<u64>, u64),
+    returns: Vec<u64>,
 }
 
 /// The saved part of a [`PolicyValue`] that is not a network.
@@ -339,6 +439,8 @@ impl PolicyValue {
 pub(crate) struct HeadState {
     pub log_std: Vec<u32>,
     pub obs_rms: Option<(Vec<u64>, Vec<u64>, u64)>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_scaler: Option<RewardScalerBits>,
 }
 
 /// The log-probabilities of a batch of stored actions under the actor's output `out`, and the
@@ -480,5 +582,37 @@ impl Policy for OnPolicyPolicy {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RewardScaler;
+
+    #[test]
+    fn reward_scaling_matches_sb3_vec_normalize() {
+        // tools/make_vecnormalize_fixtures.py: two copies through SB3's VecNormalize.
+        let path = format!("{}/../../tests/fixtures/vecnormalize/rewards.json", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        let f: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let rows = |k: &str| -> Vec<Vec<serde_json::Value>> {
+            f[k].as_array().unwrap().iter().map(|r| r.as_array().unwrap().clone()).collect()
+        };
+        let (raw, dones, scaled) = (rows("raw"), rows("dones"), rows("scaled"));
+        let mut scaler = RewardScaler::new(2, f["gamma"].as_f64().unwrap());
+        for t in 0..raw.len() {
+            let r: Vec<f64> = raw[t].iter().map(|v| v.as_f64().unwrap()).collect();
+            let d: Vec<bool> = dones[t].iter().map(|v| v.as_bool().unwrap()).collect();
+            let mut out = [0.0f32; 2];
+            scaler.scale(&r, &d, &mut out);
+            for e in 0..2 {
+                let want = scaled[t][e].as_f64().unwrap();
+                assert!(
+                    (out[e] as f64 - want).abs() <= 1e-5 * want.abs().max(1.0),
+                    "step {t}, copy {e}: {} vs {want}",
+                    out[e]
+                );
+            }
+        }
     }
 }

@@ -32,7 +32,7 @@
 use super::config_checks::{actor_critic_loss, network_and_discount, rollout_shape};
 use super::persist::{self, Slot};
 use super::policy_value::{
-    prepare_obs, ActionHead, HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue,
+    prepare_obs, ActionHead, HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue, RewardScalerBits,
 };
 use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
 use crate::env::{RunningMeanStd, Space};
@@ -79,6 +79,9 @@ pub struct PpoConfig {
     pub normalize_advantage: bool,
     /// Normalize observations by running statistics (SB3's `VecNormalize`; default false).
     pub normalize_observations: bool,
+    /// Scale rewards by a running estimate of the discounted return's spread (SB3's
+    /// `VecNormalize(norm_reward=True)`, with this config's γ; default false).
+    pub normalize_rewards: bool,
     /// Stop an update's epochs early once the approximate KL exceeds 1.5 × this (default:
     /// none).
     pub target_kl: Option<f64>,
@@ -109,6 +112,7 @@ impl Default for PpoConfig {
             max_grad_norm: 0.5,
             normalize_advantage: true,
             normalize_observations: false,
+            normalize_rewards: false,
             target_kl: None,
             log_std_init: 0.0,
             ortho_init: true,
@@ -255,6 +259,7 @@ impl Ppo {
             log_std_init: config.log_std_init,
             normalize_observations: config.normalize_observations,
             critic: true,
+            reward_scaling: config.normalize_rewards.then_some((config.n_envs, config.gamma)),
         };
         let nets = PolicyValue::new(&spec, obs_dim, space, config.n_envs, &mut rng)?;
         let critic = nets.critic.as_ref().expect("PPO builds a critic");
@@ -493,6 +498,7 @@ impl Agent for Ppo {
             log_std_adam_m: bits(self.log_std_adam.first_moment()),
             log_std_adam_v: bits(self.log_std_adam.second_moment()),
             obs_rms: head.obs_rms,
+            reward_scaler: head.reward_scaler,
             rng: self.rng.clone(),
         };
         persist::save(
@@ -513,7 +519,11 @@ impl Agent for Ppo {
                 extra.log_std_adam_m.len()
             )));
         }
-        self.nets.restore_head_state(&HeadState { log_std: extra.log_std, obs_rms: extra.obs_rms })?;
+        self.nets.restore_head_state(&HeadState {
+            log_std: extra.log_std,
+            obs_rms: extra.obs_rms,
+            reward_scaler: extra.reward_scaler,
+        })?;
         let (actor, actor_adam) = actor.trained();
         let (critic, critic_adam) = critic.trained();
         (self.nets.actor, self.actor_adam) = (actor, actor_adam);
@@ -563,6 +573,12 @@ impl OnPolicyAgent for Ppo {
     fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
         self.nets.predict_values(obs, out);
     }
+    fn learning_rewards(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
+        self.nets.learning_rewards(raw, dones, out);
+    }
+    fn on_restart(&mut self) {
+        self.nets.restart_episodes();
+    }
     fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
         self.nets.head.to_env_actions(actions, out);
     }
@@ -580,5 +596,7 @@ struct PpoExtra {
     log_std_adam_m: Vec<u32>,
     log_std_adam_v: Vec<u32>,
     obs_rms: Option<(Vec<u64>, Vec<u64>, u64)>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    reward_scaler: Option<RewardScalerBits>,
     rng: Pcg64Mcg,
 }

@@ -202,6 +202,7 @@ impl Reinforce {
             log_std_init: config.log_std_init,
             normalize_observations: false,
             critic: with_baseline,
+            reward_scaling: None,
         };
         let nets = PolicyValue::new(&spec, obs_dim, space, 1, &mut rng)?;
         let adam = |n, lr: f64| Adam::new(n, AdamConfig { lr: lr as f32, ..AdamConfig::default() });

@@ -5,7 +5,9 @@
 //! 1. **rollout**: run the current policy for `n_steps` steps in each of the `n_envs` copies
 //!    (or, for an agent that learns from whole episodes, until the one copy has ended
 //!    [`RolloutSpec::episodes`] episodes);
-//!    the env receives the clipped, scaled action, the buffer keeps the unclipped one. When a
+//!    the env receives the clipped, scaled action, the buffer keeps the unclipped one, and the
+//!    reward the agent learns from ([`OnPolicyAgent::learning_rewards`]: the raw one, or scaled
+//!    where the agent normalizes rewards). When a
 //!    copy's episode is *truncated* (and not terminated), `γ · V(final observation)` is added
 //!    to that step's reward (SB3's bootstrap), so the time limit does not read as a terminal
 //!    state; the vector env has already reset that copy (same-step autoreset);
@@ -239,6 +241,7 @@ impl Collector {
     ) -> Result<(), TrainError> {
         self.raw_obs.copy_from_slice(envs.reset(Some(state.rng.random()))?);
         agent.prepare_observations(&self.raw_obs, &mut self.obs, true);
+        agent.on_restart();
         self.episode_returns.fill(0.0);
         self.episode_lens.fill(0);
         Ok(())
@@ -283,7 +286,9 @@ impl Collector {
             agent.prepare_observations(&self.raw_obs, &mut self.next_obs, true);
             for i in 0..n {
                 self.dones[i] = self.terminated[i] || self.truncated[i];
-                self.rewards[i] = self.raw_rewards[i] as f32;
+            }
+            agent.learning_rewards(&self.raw_rewards, &self.dones, &mut self.rewards);
+            for i in 0..n {
                 if self.truncated[i] && !self.terminated[i] {
                     // Bootstrap through the time limit: r ← r + γ V(final observation).
                     let fin = envs.final_observation(i).expect("a truncated copy has a final observation");
