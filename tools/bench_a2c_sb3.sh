@@ -18,7 +18,7 @@
 #   STEPS    env steps per run (default: 500000, the preset's; smaller only to try the script)
 #   CARGO_TARGET_DIR is honoured.
 # CURVES=1 also needs matplotlib: from $VENV when it has it, else from .venv-bench, into
-# which it is pip-installed (alone, ~15 MB) when missing.
+# which it is pip-installed (with numpy, pillow and fonttools: ~200 MB on disk) when missing.
 #
 # The binary is copied to a temporary directory, with a snapshot of the preset beside it in
 # configs/, and regulus runs from there (a preset in the working directory's configs/ wins),
@@ -27,7 +27,8 @@
 # Timings. Per seed the two sides run back to back, their order alternating from seed to
 # seed, so that drifting machine load hits both alike. Both run on one thread, and on one core
 # (`taskset -c 0`, where taskset is there). Timed: training alone. regulus: `regulus train
-# --env CartPole-v1 --agent a2c` with `--set loop.eval_every=0` (SB3 evaluates nothing during
+# --env CartPole-v1 --agent a2c --steps $STEPS` (the preset's 500,000 unless STEPS says
+# otherwise) with `--set loop.eval_every=0` (SB3 evaluates nothing during
 # training here) and `--set loop.checkpoint_every=0` (no periodic checkpoint; the final one
 # and the run's CSV logs are still inside the timed seconds; SB3 writes nothing); its seconds
 # are those of the summary line, taken as steps / (steps/s) for more digits than its "in X s",

@@ -17,7 +17,8 @@ step, SB3's min / mean / max, regulus's min / mean / max and whether regulus's m
 SB3's min-max band (bounds included), then the fraction of steps where it does; also the
 reverse check (SB3's mean inside regulus's band), the number of steps where SB3's band is the
 single point 500 (every SB3 seed at CartPole-v1's ceiling, so "inside" means regulus's mean is
-500 too), and each side's mean over all evaluation steps. The same text goes to
+500 too, and a late learning phase of all-500 steps inflates the fraction), the fraction over
+the other steps alone, and each side's mean over all evaluation steps. The same text goes to
 DIR/equivalence.txt.
 """
 
@@ -75,7 +76,7 @@ def main(argv=None):
         f"{'step':>7} | {'SB3 min':>7} {'mean':>7} {'max':>7} | {'reg min':>7} {'mean':>7} "
         f"{'max':>7} | regulus mean in SB3 band",
     ]
-    rows, inside, inside_rev, at_ceiling = [], 0, 0, 0
+    rows, inside, inside_rev, at_ceiling, inside_off_ceiling = [], 0, 0, 0, 0
     for step in steps:
         s = stats([sb3[k][step] for k in seeds])
         g = stats([regulus[k][step] for k in seeds])
@@ -83,6 +84,7 @@ def main(argv=None):
         inside += ok
         inside_rev += g[0] <= s[1] <= g[2]
         at_ceiling += s[0] == s[2] == CEILING
+        inside_off_ceiling += ok and not s[0] == s[2] == CEILING
         rows.append((step, s, g))
         lines.append(
             f"{step:>7} | {s[0]:7.1f} {s[1]:7.1f} {s[2]:7.1f} | {g[0]:7.1f} {g[1]:7.1f} {g[2]:7.1f} "
@@ -96,6 +98,9 @@ def main(argv=None):
         f"({inside / n:.0%})",
         f"(reverse: SB3's mean inside regulus's band at {inside_rev} of {n} ({inside_rev / n:.0%}); "
         f"SB3's band is the single point {CEILING:.0f} at {at_ceiling} of {n} steps)",
+        f"at the {n - at_ceiling} steps where SB3's band is not that single point, regulus's mean "
+        f"is inside it at {inside_off_ceiling}"
+        + (f" ({inside_off_ceiling / (n - at_ceiling):.0%})" if n > at_ceiling else ""),
         f"mean over all evaluation steps: SB3 {sb3_avg:.1f}, regulus {reg_avg:.1f}",
     ]
     text = "\n".join(lines) + "\n"
@@ -119,9 +124,9 @@ def main(argv=None):
     ax.set_xlim(0, xs[-1])
     ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:.0f}k"))
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=9)
-    ax.text(0.01, 0.98, f"regulus mean inside SB3 band at {inside}/{n} evaluation steps",
-            transform=ax.transAxes, va="top", fontsize=9)
+    ax.legend(loc="center right", fontsize=9)
+    ax.text(0.01, 0.02, f"regulus's mean inside SB3's band at {inside}/{n} evaluation steps",
+            transform=ax.transAxes, va="bottom", fontsize=9)
     fig.tight_layout()
     png = os.path.join(directory, "a2c_cartpole_sb3.png")
     fig.savefig(png, dpi=120)

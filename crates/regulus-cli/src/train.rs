@@ -17,7 +17,7 @@ pub struct TrainArgs {
     /// Env id (see `regulus envs`); not needed with --resume.
     #[arg(long)]
     env: Option<String>,
-    /// Agent: dqn, ddpg, ddpg-per, td3, sac, ppo, a2c or reinforce.
+    /// Agent: dqn, ddpg, ddpg-per, td3, sac, ppo, a2c, reinforce or qac.
     #[arg(long)]
     agent: Option<String>,
     /// TOML config [default: the preset configs/<ENV>.<AGENT>.toml when there is one].

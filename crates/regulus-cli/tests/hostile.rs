@@ -157,7 +157,7 @@ fn a_closed_pipe_ends_the_output_quietly() {
 }
 
 /// Words a command line is drawn from: every subcommand, their flags, and hostile values.
-const WORDS: [&str; 50] = [
+const WORDS: [&str; 51] = [
     "train",
     "eval",
     "simulate",
@@ -198,6 +198,7 @@ const WORDS: [&str; 50] = [
     "ppo",
     "a2c",
     "reinforce",
+    "qac",
     "gridworld",
     "vi",
     "0",

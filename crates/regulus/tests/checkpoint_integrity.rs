@@ -33,6 +33,7 @@ fn tiny(agent: &str) -> TrainConfig {
     let (env, section) = match agent {
         "dqn" => ("CartPole-v1", "[dqn]\nhidden = [8]\nbatch_size = 16\n".to_string()),
         "a2c" => ("CartPole-v1", "[a2c]\nhidden = [8]\nn_envs = 2\nn_steps = 8\n".to_string()),
+        "qac" => ("CartPole-v1", "[qac]\nhidden = [8]\ncritic_hidden = []\nsteps_per_row = 7\n".to_string()),
         "reinforce" => (
             "CartPole-v1",
             "[reinforce]\nhidden = [8]\nepisodes_per_update = 2\nbaseline = \"value\"\n".to_string(),
@@ -165,7 +166,7 @@ fn crc32c(data: &[u8]) -> u32 {
     !crc
 }
 
-const AGENTS: [&str; 8] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c", "reinforce"];
+const AGENTS: [&str; 9] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c", "reinforce", "qac"];
 
 #[test]
 fn every_agents_checkpoint_round_trips_and_ends_with_its_crc32c() {

@@ -462,6 +462,7 @@ impl OnPolicyAgent for A2c {
             n_envs: c.n_envs,
             n_steps: c.n_steps,
             episodes: None,
+            rollouts_per_row: 1,
             gamma: c.gamma,
             gae_lambda: c.gae_lambda,
         }

@@ -11,6 +11,7 @@ pub mod dqn;
 mod persist;
 pub mod policy_value;
 pub mod ppo;
+pub mod qac;
 pub mod reinforce;
 pub mod sac;
 pub mod td3;
@@ -104,6 +105,9 @@ pub struct RolloutSpec {
     /// When set, a rollout is this many whole episodes (of the one env copy) instead of
     /// `n_steps` steps: it ends at the step that ends the last of them (REINFORCE).
     pub episodes: Option<usize>,
+    /// Rollouts whose update statistics are averaged into one row of `updates.csv` (1 for
+    /// agents that learn from long rollouts; more for one that updates every step).
+    pub rollouts_per_row: usize,
     /// The discount γ of the returns (and of the time-limit bootstrap).
     pub gamma: f64,
     /// λ of the generalized advantage estimates.

@@ -548,6 +548,7 @@ impl OnPolicyAgent for Ppo {
             n_envs: c.n_envs,
             n_steps: c.n_steps,
             episodes: None,
+            rollouts_per_row: 1,
             gamma: c.gamma,
             gae_lambda: c.gae_lambda,
         }

@@ -452,6 +452,7 @@ impl OnPolicyAgent for Reinforce {
             n_envs: 1,
             n_steps: 1024,
             episodes: Some(c.episodes_per_update),
+            rollouts_per_row: 1,
             gamma: c.gamma,
             gae_lambda: 1.0,
         }

@@ -71,6 +71,8 @@ pub struct RolloutBuffer {
     dones: Vec<f32>,
     advantages: Vec<f32>,
     returns: Vec<f32>,
+    /// The observations after the last step (`n_envs × obs_dim`).
+    next_obs: Vec<f32>,
 }
 
 impl RolloutBuffer {
@@ -92,6 +94,7 @@ impl RolloutBuffer {
             dones: vec![0.0; n],
             advantages: vec![0.0; n],
             returns: vec![0.0; n],
+            next_obs: vec![0.0; n_envs * obs_dim],
         }
     }
 
@@ -227,6 +230,17 @@ impl RolloutBuffer {
     /// Returns R̂ = Â + V.
     pub fn returns(&self) -> &[f32] {
         &self.returns[..self.len * self.n_envs]
+    }
+
+    /// Records the observations after the rollout's last step (what the next one starts
+    /// from; after an episode's end, the first of the next episode).
+    pub fn set_next_obs(&mut self, obs: &[f32]) {
+        self.next_obs.copy_from_slice(obs);
+    }
+
+    /// The observations after the rollout's last step, one row per copy.
+    pub fn next_obs(&self) -> &[f32] {
+        &self.next_obs
     }
 
     /// Done flags (1 where the step ended an episode), step-major.

@@ -93,7 +93,17 @@ pub fn train(
         state.updates += update.gradient_steps;
         let record =
             UpdateRecord { step: state.step, updates: state.updates, ..UpdateRecord::from(update.stats) };
-        log.as_mut().map(|l| l.update(&record)).transpose()?;
+        if spec.rollouts_per_row <= 1 {
+            log.as_mut().map(|l| l.update(&record)).transpose()?;
+        } else {
+            // A window of rollouts makes a row; the open window travels in the checkpoint.
+            state.pending_updates.push(record);
+            if state.pending_updates.len() >= spec.rollouts_per_row {
+                let row = UpdateRecord::mean(&state.pending_updates);
+                state.pending_updates.clear();
+                log.as_mut().map(|l| l.update(&row)).transpose()?;
+            }
+        }
         // 4. Evaluate.
         evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
         if progress(&shared::progress(config, state, collector.last_return)).is_break()
@@ -120,6 +130,12 @@ pub fn train(
         if interrupted && has_checkpoint {
             log.as_mut().map(|l| l.flush()).transpose()?;
         } else {
+            if !state.pending_updates.is_empty() {
+                // The run's last, partial window of rollouts is a row of its own.
+                let row = UpdateRecord::mean(&state.pending_updates);
+                state.pending_updates.clear();
+                log.as_mut().map(|l| l.update(&row)).transpose()?;
+            }
             shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
         }
     }
@@ -329,6 +345,7 @@ impl Collector {
     /// GAE over the full rollout, bootstrapped with V of the observations after its last step.
     fn compute_advantages(&mut self, agent: &mut dyn OnPolicyAgent) {
         agent.predict_values(&self.obs, &mut self.last_values);
+        agent.rollout_mut().set_next_obs(&self.obs);
         agent.rollout_mut().compute_returns_and_advantages(&self.last_values, self.gamma, self.gae_lambda);
     }
 }

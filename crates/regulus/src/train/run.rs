@@ -17,6 +17,7 @@ use crate::agent::a2c::{A2c, A2cConfig};
 use crate::agent::ddpg::{Ddpg, DdpgConfig};
 use crate::agent::dqn::{Dqn, DqnConfig};
 use crate::agent::ppo::{Ppo, PpoConfig};
+use crate::agent::qac::{Qac, QacConfig};
 use crate::agent::reinforce::{Reinforce, ReinforceConfig};
 use crate::agent::sac::{Sac, SacConfig};
 use crate::agent::td3::{Td3, Td3Config};
@@ -52,11 +53,13 @@ pub enum AgentConfig {
     A2c(A2cConfig),
     /// REINFORCE, trained by the on-policy loop on whole episodes.
     Reinforce(ReinforceConfig),
+    /// The slides' simple actor-critic (Algorithm 3), online, for discrete actions.
+    Qac(QacConfig),
 }
 
 /// The agents `regulus train` knows. `ddpg-per` is DDPG with rank-based prioritized replay
 /// (survey §3.2) unless the config names another buffer.
-pub const AGENTS: [&str; 8] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c", "reinforce"];
+pub const AGENTS: [&str; 9] = ["dqn", "ddpg", "ddpg-per", "td3", "sac", "ppo", "a2c", "reinforce", "qac"];
 
 impl AgentConfig {
     /// The agent `name` with its default hyperparameters.
@@ -70,6 +73,7 @@ impl AgentConfig {
             "ppo" => Self::Ppo(PpoConfig::default()),
             "a2c" => Self::A2c(A2cConfig::default()),
             "reinforce" => Self::Reinforce(ReinforceConfig::default()),
+            "qac" => Self::Qac(QacConfig::default()),
             other => {
                 return Err(TrainError::Config(format!(
                     "unknown agent `{other}`; known agents: {}",
@@ -90,6 +94,7 @@ impl AgentConfig {
             Self::Ppo(_) => "ppo",
             Self::A2c(_) => "a2c",
             Self::Reinforce(_) => "reinforce",
+            Self::Qac(_) => "qac",
         }
     }
 
@@ -111,6 +116,7 @@ impl AgentConfig {
             Self::Ppo(c) => c.validate(),
             Self::A2c(c) => c.validate(),
             Self::Reinforce(c) => c.validate(),
+            Self::Qac(c) => c.validate(),
         }
         .map_err(TrainError::from)
     }
@@ -125,6 +131,7 @@ impl AgentConfig {
             Self::Ppo(c) => c.gamma,
             Self::A2c(c) => c.gamma,
             Self::Reinforce(c) => c.gamma,
+            Self::Qac(c) => c.gamma,
         }
     }
 
@@ -187,6 +194,8 @@ struct TrainConfigFile {
     a2c: Option<A2cConfig>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     reinforce: Option<ReinforceConfig>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    qac: Option<QacConfig>,
 }
 
 impl TryFrom<TrainConfigFile> for TrainConfig {
@@ -205,6 +214,7 @@ impl TryFrom<TrainConfigFile> for TrainConfig {
             ("ppo", f.ppo.is_some()),
             ("a2c", f.a2c.is_some()),
             ("reinforce", f.reinforce.is_some()),
+            ("qac", f.qac.is_some()),
         ];
         let own = agent.section();
         if let Some((other, _)) = sections.iter().find(|(name, set)| *set && *name != own) {
@@ -222,6 +232,7 @@ impl TryFrom<TrainConfigFile> for TrainConfig {
             AgentConfig::Ppo(d) => AgentConfig::Ppo(f.ppo.unwrap_or(d)),
             AgentConfig::A2c(d) => AgentConfig::A2c(f.a2c.unwrap_or(d)),
             AgentConfig::Reinforce(d) => AgentConfig::Reinforce(f.reinforce.unwrap_or(d)),
+            AgentConfig::Qac(d) => AgentConfig::Qac(f.qac.unwrap_or(d)),
         };
         let mut replay = f.replay;
         if matches!(agent, AgentConfig::DdpgPer(_)) && replay == ReplayConfig::Uniform {
@@ -256,6 +267,7 @@ impl From<TrainConfig> for TrainConfigFile {
             ppo: None,
             a2c: None,
             reinforce: None,
+            qac: None,
         };
         match c.agent {
             AgentConfig::Dqn(d) => f.dqn = Some(d),
@@ -265,6 +277,7 @@ impl From<TrainConfig> for TrainConfigFile {
             AgentConfig::Ppo(d) => f.ppo = Some(d),
             AgentConfig::A2c(d) => f.a2c = Some(d),
             AgentConfig::Reinforce(d) => f.reinforce = Some(d),
+            AgentConfig::Qac(d) => f.qac = Some(d),
         }
         f
     }
@@ -293,7 +306,9 @@ impl TrainConfig {
             AgentConfig::Ddpg(c) | AgentConfig::DdpgPer(c) => Some(c.batch_size),
             AgentConfig::Td3(c) => Some(c.batch_size),
             AgentConfig::Sac(c) => Some(c.batch_size),
-            AgentConfig::Ppo(_) | AgentConfig::A2c(_) | AgentConfig::Reinforce(_) => None,
+            AgentConfig::Ppo(_) | AgentConfig::A2c(_) | AgentConfig::Reinforce(_) | AgentConfig::Qac(_) => {
+                None
+            }
         };
         match batch {
             Some(batch) if batch > self.loop_config.buffer_size => Err(TrainError::Config(format!(
@@ -369,6 +384,10 @@ impl TrainConfig {
             }
             AgentConfig::Reinforce(cfg) => {
                 let agent = Reinforce::new(cfg.clone(), obs_dim, env.action_space(), seed)?;
+                Ok(Learner::OnPolicy(Box::new(agent)))
+            }
+            AgentConfig::Qac(cfg) => {
+                let agent = Qac::new(cfg.clone(), obs_dim, env.action_space(), seed)?;
                 Ok(Learner::OnPolicy(Box::new(agent)))
             }
         }
