@@ -111,7 +111,7 @@ fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
             p.total_steps,
             p.episodes,
             p.last_return,
-            p.step as f64 / now.max(1e-9)
+            (p.step - p.start_step) as f64 / now.max(1e-9)
         );
         if terminal {
             eprint!("\r{line}   ");
@@ -137,12 +137,19 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         eprintln!();
     }
     plot::training_curves(&dir)?;
+    let taken = summary.steps - summary.start_step;
+    let rate = if taken == 0 {
+        "nothing left to train".to_string()
+    } else if summary.start_step > 0 {
+        format!("{taken} of them now, {:.0} steps/s", taken as f64 / summary.seconds.max(1e-9))
+    } else {
+        format!("{:.0} steps/s", taken as f64 / summary.seconds.max(1e-9))
+    };
     println!(
-        "{} steps, {} episodes in {:.1} s ({:.0} steps/s){}{}; run directory {}",
+        "{} steps, {} episodes in {:.1} s ({rate}){}{}; run directory {}",
         summary.steps,
         summary.episodes,
         summary.seconds,
-        summary.steps as f64 / summary.seconds.max(1e-9),
         summary.last_eval.map(|e| format!(", last evaluation {e:.2}")).unwrap_or_default(),
         if summary.stopped_early { " (stopped at the return threshold)" } else { "" },
         dir.display()

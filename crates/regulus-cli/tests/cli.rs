@@ -361,3 +361,24 @@ fn the_envs_table_lines_up_and_piped_progress_is_whole_lines() {
     assert!(!err.contains('\r'), "{err:?}");
     assert!(err.lines().any(|l| l.starts_with("[100%] step 600/600")), "{err}");
 }
+
+#[test]
+fn the_summary_rate_counts_only_the_steps_of_this_call() {
+    let dir = temp_dir("rate");
+    train_tiny("CartPole-v1", "dqn", &dir);
+    let run = dir.to_str().unwrap();
+    let o = regulus(&["train", "--quiet", "--resume", run]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("(nothing left to train)"), "{}", stdout(&o));
+    let summary = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    let total: u64 = summary
+        .lines()
+        .find_map(|l| l.strip_prefix("total_steps = "))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("the config names its total steps");
+    let more = (total + 300).to_string();
+    let o = regulus(&["train", "--quiet", "--resume", run, "--steps", &more]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("(300 of them now, "), "{}", stdout(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

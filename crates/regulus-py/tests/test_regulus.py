@@ -149,6 +149,20 @@ def test_train_load_and_predict(tmp_path):
     assert stopped["steps"] < 3000
 
 
+@pytest.mark.parametrize("agent, section", [
+    ("a2c", "[a2c]\nn_envs = 4\n"),
+    ("reinforce", "[reinforce]\nbaseline = \"value\"\n"),
+    ("qac", "[qac]\nsteps_per_row = 100\n"),
+    ("ppo", "[ppo]\nn_steps = 256\n"),
+])
+def test_the_policy_gradient_agents_train_on_discrete_actions(tmp_path, agent, section):
+    summary = regulus.train("CartPole-v1", agent, str(tmp_path / agent),
+                            config=f"[loop]\ntotal_steps = 2000\neval_every = 0\n{section}")
+    assert summary["steps"] >= 2000
+    policy = regulus.load(summary["run_dir"])
+    assert policy.predict([0.0, 0.0, 0.01, 0.0]) in (0, 1)
+
+
 def test_a_callbacks_exception_stops_the_run_and_is_raised(tmp_path):
     def boom(m):
         raise ZeroDivisionError("from the callback")

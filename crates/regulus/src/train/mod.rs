@@ -176,6 +176,9 @@ impl std::fmt::Display for QOverestimate {
 pub struct Progress {
     /// Env steps so far.
     pub step: u64,
+    /// The step this call started from (0, or where a resumed run continues): the rate of
+    /// this call is `(step − start_step) / seconds`.
+    pub start_step: u64,
     /// Total env steps of the run.
     pub total_steps: u64,
     /// Episodes so far.
@@ -259,6 +262,8 @@ impl LoopState {
 pub struct TrainSummary {
     /// Env steps taken in total.
     pub steps: u64,
+    /// The step this call started from (0, or where a resumed run continued).
+    pub start_step: u64,
     /// Episodes finished.
     pub episodes: u64,
     /// The last evaluation's mean return.

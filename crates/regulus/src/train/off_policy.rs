@@ -51,9 +51,10 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
+    let start_step = state.step;
     if state.is_done(config) {
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
-        return Ok(shared::summary(state, false, started));
+        return Ok(shared::summary(state, start_step, false, started));
     }
     let mut log = shared::open_log(run, state)?;
     let space = env.action_space().clone();
@@ -125,7 +126,7 @@ pub fn train(
                 terminated,
             };
             log.as_mut().map(|l| l.episode(&record)).transpose()?;
-            if progress(&shared::progress(config, state, episode_return)).is_break() {
+            if progress(&shared::progress(config, state, start_step, episode_return)).is_break() {
                 // The final checkpoint below is taken at this episode boundary, so `resume`
                 // continues exactly where this run would have gone on.
                 interrupted = true;
@@ -171,7 +172,7 @@ pub fn train(
         // `--resume` continues from (with more steps, or after an interruption).
         shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
     }
-    Ok(shared::summary(state, interrupted, started))
+    Ok(shared::summary(state, start_step, interrupted, started))
 }
 
 /// The episode in progress: its reset seed and the actions applied since.

@@ -66,9 +66,10 @@ pub fn train(
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
     let started = std::time::Instant::now();
+    let start_step = state.step;
     if state.is_done(config) {
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
-        return Ok(shared::summary(state, false, started));
+        return Ok(shared::summary(state, start_step, false, started));
     }
     let spec = agent.rollout_spec();
     check_shapes(envs, agent, &spec)?;
@@ -106,7 +107,7 @@ pub fn train(
         }
         // 4. Evaluate.
         evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
-        if progress(&shared::progress(config, state, collector.last_return)).is_break()
+        if progress(&shared::progress(config, state, start_step, collector.last_return)).is_break()
             || interrupt::stop_requested()
         {
             interrupted = true;
@@ -139,7 +140,7 @@ pub fn train(
             shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
         }
     }
-    Ok(shared::summary(state, interrupted, started))
+    Ok(shared::summary(state, start_step, interrupted, started))
 }
 
 fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) -> Result<(), TrainError> {

@@ -64,9 +64,15 @@ impl Evaluations {
 }
 
 /// What the loop tells its caller after an episode (off-policy) or a rollout (on-policy).
-pub(super) fn progress(config: &LoopConfig, state: &LoopState, last_return: f64) -> Progress {
+pub(super) fn progress(
+    config: &LoopConfig,
+    state: &LoopState,
+    start_step: u64,
+    last_return: f64,
+) -> Progress {
     Progress {
         step: state.step,
+        start_step,
         total_steps: config.total_steps,
         episodes: state.episodes,
         last_return,
@@ -90,9 +96,15 @@ pub(super) fn save_checkpoint(
 }
 
 /// The summary of a call that started at `started`.
-pub(super) fn summary(state: &LoopState, interrupted: bool, started: std::time::Instant) -> TrainSummary {
+pub(super) fn summary(
+    state: &LoopState,
+    start_step: u64,
+    interrupted: bool,
+    started: std::time::Instant,
+) -> TrainSummary {
     TrainSummary {
         steps: state.step,
+        start_step,
         episodes: state.episodes,
         last_eval: state.last_eval,
         stopped_early: state.stopped,
