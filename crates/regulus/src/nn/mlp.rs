@@ -41,7 +41,7 @@ impl Activation {
     fn apply(self, y: &mut [f32]) {
         match self {
             Activation::Relu => y.iter_mut().for_each(|v| *v = v.max(0.0)),
-            Activation::Tanh => y.iter_mut().for_each(|v| *v = v.tanh()),
+            Activation::Tanh => super::tanh::tanh_in_place(y),
             Activation::Identity => {}
         }
     }

@@ -54,6 +54,7 @@ mod mlp;
 mod norm;
 mod rmsprop;
 mod serialize;
+mod tanh;
 mod update;
 
 pub use adam::{Adam, AdamConfig};
