@@ -176,16 +176,22 @@ def test_a_callbacks_exception_stops_the_run_and_is_raised(tmp_path):
 
 def test_ctrl_c_stops_training_with_a_checkpoint_and_raises_keyboard_interrupt(tmp_path):
     import _thread
+    import signal
     import threading
 
+    # A process started in the background by a non-interactive shell inherits SIGINT ignored,
+    # and then interrupt_main does nothing: give SIGINT Python's handler for the test. The
+    # budget is finite so that a broken stop fails the test instead of hanging it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
             regulus.train("CartPole-v1", "dqn", str(tmp_path / "run"),
-                          config="[loop]\ntotal_steps = 100000000\neval_every = 0\n")
+                          config="[loop]\ntotal_steps = 300000\neval_every = 0\n")
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert (tmp_path / "run" / "checkpoint.bin").exists()
 
 
