@@ -4,6 +4,9 @@
 
 use regulus::agent::a2c::A2cConfig;
 use regulus::agent::AgentError;
+mod common;
+
+use common::interrupted::assert_interrupted_run_resumes_exactly;
 use regulus::train::run::{self, TrainConfig};
 use regulus::train::{evaluate, mean_std, Progress};
 use std::ops::ControlFlow;
@@ -56,46 +59,25 @@ fn ppo_learns_cartpole_v1_with_a_categorical_policy() {
     assert!(mean >= 300.0, "PPO on CartPole-v1 after 50 000 steps: {mean}");
 }
 
-/// A run of `total` steps straight and one interrupted after `stop` steps and resumed must
-/// leave the same files (the interrupted run resumes from its last periodic checkpoint).
-fn interrupted_run_resumes_exactly(env: &str, section: &str, stop: u64, total: u64) {
-    let text = format!(
+/// A2C's config of `total` steps on `env` with its `section`, checkpoints every 480 steps.
+fn a2c_resume_config(env: &str, section: &str, total: u64) -> String {
+    format!(
         "env = \"{env}\"\nagent = \"a2c\"\nseed = 4\n[loop]\ntotal_steps = {total}\neval_every = 400\n\
          eval_episodes = 1\ncheckpoint_every = 480\n{section}"
-    );
-    let c = TrainConfig::from_toml(&text).unwrap();
-    let (a, b) = (scratch(&format!("straight-{env}")), scratch(&format!("split-{env}")));
-    run::start(&c, &a, &mut quiet).unwrap();
-    let s = run::start(&c, &b, &mut |p: &Progress| {
-        if p.step >= stop {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
-    .unwrap();
-    assert!(s.interrupted, "{s:?}");
-    run::resume(&b, None, &mut quiet).unwrap();
-    for f in ["checkpoint.bin", "episodes.csv", "updates.csv", "evaluations.csv"] {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x.len() > 40, "{env}: {f} is nearly empty");
-        assert!(x == y, "{env}: {f} differs after resume");
-    }
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    )
 }
 
 #[test]
 fn resume_is_bit_exact_for_discrete_and_continuous_actions() {
-    interrupted_run_resumes_exactly(
-        "CartPole-v1",
-        "[a2c]\nn_envs = 4\nn_steps = 6\nhidden = [8]\n",
-        1300,
-        2400,
-    );
+    let cartpole = a2c_resume_config("CartPole-v1", "[a2c]\nn_envs = 4\nn_steps = 6\nhidden = [8]\n", 2400);
+    assert_interrupted_run_resumes_exactly("a2c-cartpole", &cartpole, 1300);
     let pendulum = "[a2c]\nn_envs = 2\nn_steps = 8\nhidden = [8]\nnormalize_observations = true\n\
                     normalize_rewards = true\nlearning_rate_schedule = \"linear\"\n";
-    interrupted_run_resumes_exactly("Pendulum-v1", pendulum, 1300, 2400);
+    assert_interrupted_run_resumes_exactly(
+        "a2c-pendulum",
+        &a2c_resume_config("Pendulum-v1", pendulum, 2400),
+        1300,
+    );
 }
 
 #[test]
@@ -144,27 +126,8 @@ fn reinforce_learns_cartpole_v1_with_and_without_a_baseline() {
 
 #[test]
 fn reinforce_resumes_bit_exactly() {
-    let dir = |n: &str| scratch(&format!("reinforce-{n}"));
     let text = "env = \"Pendulum-v1\"\nagent = \"reinforce\"\nseed = 2\n[loop]\ntotal_steps = 3000\neval_every = 800\n\
                 eval_episodes = 1\ncheckpoint_every = 800\n[reinforce]\nhidden = [8]\nepisodes_per_update = 2\n\
                 baseline = \"value\"\nreward_to_go = false\nnormalize_returns = true\n";
-    let c = TrainConfig::from_toml(text).unwrap();
-    let (a, b) = (dir("straight"), dir("split"));
-    run::start(&c, &a, &mut quiet).unwrap();
-    let s = run::start(&c, &b, &mut |p: &Progress| {
-        if p.step >= 1700 {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
-    .unwrap();
-    assert!(s.interrupted, "{s:?}");
-    run::resume(&b, None, &mut quiet).unwrap();
-    for f in ["checkpoint.bin", "episodes.csv", "updates.csv", "evaluations.csv"] {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs after resume");
-    }
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    assert_interrupted_run_resumes_exactly("reinforce", text, 1700);
 }

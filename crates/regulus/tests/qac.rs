@@ -1,6 +1,9 @@
 //! The slides' simple actor-critic (Algorithm 3, `qac`): learning CartPole-v1, bit-exact
 //! resume (the open window of update rows included), and its refusal of continuous actions.
 
+mod common;
+
+use common::interrupted::assert_interrupted_run_resumes_exactly;
 use regulus::train::run::{self, TrainConfig};
 use regulus::train::{evaluate, mean_std, Progress};
 use std::ops::ControlFlow;
@@ -39,27 +42,8 @@ fn qac_resumes_bit_exactly() {
         "env = \"CartPole-v1\"\nagent = \"qac\"\nseed = 3\n[loop]\ntotal_steps = 3000\neval_every = 700\n\
                 eval_episodes = 1\ncheckpoint_every = 700\n[qac]\nhidden = [8]\ncritic_hidden = []\n\
                 optimizer = \"adam\"\nsteps_per_row = 300\n";
-    let c = TrainConfig::from_toml(text).unwrap();
-    let (a, b) = (scratch("straight"), scratch("split"));
-    run::start(&c, &a, &mut quiet).unwrap();
-    let s = run::start(&c, &b, &mut |p: &Progress| {
-        if p.step >= 1800 {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
-    .unwrap();
-    assert!(s.interrupted, "{s:?}");
-    run::resume(&b, None, &mut quiet).unwrap();
-    for f in ["checkpoint.bin", "episodes.csv", "updates.csv", "evaluations.csv"] {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs after resume");
-    }
-    let rows = std::fs::read_to_string(a.join("updates.csv")).unwrap().lines().count();
-    assert_eq!(rows, 1 + 10, "3000 steps in rows of 300 make 10 rows after the header");
-    let _ = std::fs::remove_dir_all(&a);
-    let _ = std::fs::remove_dir_all(&b);
+    let updates = assert_interrupted_run_resumes_exactly("qac", text, 1800);
+    assert_eq!(updates.lines().count(), 1 + 10, "3000 steps in rows of 300 make 10 rows after the header");
 }
 
 #[test]

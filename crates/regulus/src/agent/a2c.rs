@@ -21,7 +21,9 @@
 
 use super::config_checks::{actor_critic_loss, network_and_discount, rollout_shape};
 use super::persist::{self, Slot};
-use super::policy_value::{HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue};
+use super::policy_value::{
+    on_policy_nets_methods, HeadState, NetsSpec, OnPolicyPolicy, PolicyGradient, PolicyValue,
+};
 use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
 use crate::env::{RunningMeanStd, Space};
 use crate::nn::{clip_grad_norm_many, mse, Activation, Cache, Mlp, Rmsprop, RmspropConfig};
@@ -176,17 +178,11 @@ pub struct A2c {
     /// Env steps of every rollout learned from so far (SB3's `num_timesteps` at the update).
     steps_seen: u64,
     // Preallocated buffers of the update.
-    actor_cache: Cache,
+    policy_gradient: PolicyGradient,
     critic_cache: Cache,
-    head_batch: HeadBatch,
     advantages: Vec<f32>,
-    log_probs: Vec<f32>,
-    grad_log_probs: Vec<f32>,
-    grad_out: Vec<f32>,
     grad_values: Vec<f32>,
-    actor_grads: Vec<f32>,
     critic_grads: Vec<f32>,
-    log_std_grads: Vec<f32>,
 }
 
 impl A2c {
@@ -226,25 +222,18 @@ impl A2c {
                 },
             )
         };
-        let (ad, out_dim, d_std) =
-            (nets.head.action_dim(), nets.head.output_dim(), nets.head.log_std().len());
+        let (ad, d_std) = (nets.head.action_dim(), nets.head.log_std().len());
         let rows = config.n_steps * config.n_envs;
         Ok(Self {
             actor_opt: rmsprop(nets.actor.num_params()),
             critic_opt: rmsprop(critic.num_params()),
             log_std_opt: rmsprop(d_std),
             rollout: RolloutBuffer::new(config.n_steps, config.n_envs, obs_dim, ad),
-            actor_cache: Cache::new(nets.actor.spec(), rows),
+            policy_gradient: PolicyGradient::new(&nets, rows),
             critic_cache: Cache::new(critic.spec(), rows),
-            head_batch: HeadBatch::new(&nets.head, rows),
             advantages: vec![0.0; rows],
-            log_probs: vec![0.0; rows],
-            grad_log_probs: vec![0.0; rows],
-            grad_out: vec![0.0; rows * out_dim],
             grad_values: vec![0.0; rows],
-            actor_grads: vec![0.0; nets.actor.num_params()],
             critic_grads: vec![0.0; critic.num_params()],
-            log_std_grads: vec![0.0; d_std],
             nets,
             config,
             rng,
@@ -308,8 +297,7 @@ impl A2c {
         }
         let c = &self.config;
         let nets = &mut self.nets;
-        let (ad, out_dim) = (nets.head.action_dim(), nets.head.output_dim());
-        let critic = nets.critic.as_mut().expect("A2C builds a critic");
+        let ad = nets.head.action_dim();
         let m = c.n_steps * c.n_envs;
         let mut stats = A2cStats {
             explained_variance: self.rollout.explained_variance(),
@@ -327,31 +315,13 @@ impl A2c {
         }
 
         // 3a. Policy loss −mean(Â log π_θ(a|s)) and the entropy bonus −c_H mean H.
-        let out = nets.actor.forward(obs, m, &mut self.actor_cache);
-        let log_probs = &mut self.log_probs[..m];
-        self.head_batch.log_probs(&nets.head, out, actions, log_probs);
-        let inv_m = 1.0 / m as f32;
-        let mut policy_loss = 0.0f64;
-        for ((g, &a), &lp) in self.grad_log_probs.iter_mut().zip(adv.iter()).zip(log_probs.iter()) {
-            policy_loss -= (a * lp) as f64;
-            *g = -a * inv_m;
-        }
-        stats.policy_loss = policy_loss / m as f64;
-        stats.entropy = self.head_batch.mean_entropy(&nets.head, m);
-        let grad_out = &mut self.grad_out[..m * out_dim];
-        self.head_batch.backward(
-            &nets.head,
-            out,
-            actions,
-            &self.grad_log_probs[..m],
-            c.ent_coef as f32,
-            grad_out,
-            &mut self.log_std_grads,
-        );
-        self.actor_grads.fill(0.0);
-        nets.actor.backward(&mut self.actor_cache, grad_out, &mut self.actor_grads, None);
+        let (policy_loss, entropy) =
+            self.policy_gradient.backward(nets, obs, actions, adv, c.ent_coef as f32);
+        stats.policy_loss = policy_loss;
+        stats.entropy = entropy;
 
         // 3b. Value loss c_V mean (V_w(s) − R)².
+        let critic = nets.critic.as_mut().expect("A2C builds a critic");
         let values = critic.forward(obs, m, &mut self.critic_cache);
         stats.mean_value = values.iter().map(|&v| v as f64).sum::<f64>() / m as f64;
         let grad_values = &mut self.grad_values[..m];
@@ -362,13 +332,17 @@ impl A2c {
 
         // 4. One RMSprop step over all parameters after one norm clip over all of them.
         let norm = clip_grad_norm_many(
-            &mut [&mut self.actor_grads, &mut self.critic_grads, &mut self.log_std_grads],
+            &mut [
+                &mut self.policy_gradient.actor_grads,
+                &mut self.critic_grads,
+                &mut self.policy_gradient.log_std_grads,
+            ],
             c.max_grad_norm as f32,
         );
         stats.grad_norm = norm as f64;
-        self.actor_opt.step(nets.actor.params_mut(), &self.actor_grads);
+        self.actor_opt.step(nets.actor.params_mut(), &self.policy_gradient.actor_grads);
         self.critic_opt.step(critic.params_mut(), &self.critic_grads);
-        self.log_std_opt.step(nets.head.log_std_mut(), &self.log_std_grads);
+        self.log_std_opt.step(nets.head.log_std_mut(), &self.policy_gradient.log_std_grads);
 
         self.steps_seen += m as u64;
         self.rollout.clear();
@@ -456,6 +430,7 @@ impl Agent for A2c {
 }
 
 impl OnPolicyAgent for A2c {
+    on_policy_nets_methods!();
     fn rollout_spec(&self) -> RolloutSpec {
         let c = &self.config;
         RolloutSpec {
@@ -466,36 +441,6 @@ impl OnPolicyAgent for A2c {
             gamma: c.gamma,
             gae_lambda: c.gae_lambda,
         }
-    }
-    fn obs_dim(&self) -> usize {
-        self.nets.obs_dim()
-    }
-    fn act_dim(&self) -> usize {
-        self.nets.head.action_dim()
-    }
-    fn discrete_actions(&self) -> Option<usize> {
-        self.nets.head.discrete_actions()
-    }
-    fn rollout_mut(&mut self) -> &mut RolloutBuffer {
-        &mut self.rollout
-    }
-    fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
-        self.nets.prepare_observations(obs, out, update_stats);
-    }
-    fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
-        self.nets.act(obs, &mut self.rng, actions, log_probs, values);
-    }
-    fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
-        self.nets.predict_values(obs, out);
-    }
-    fn learning_rewards(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
-        self.nets.learning_rewards(raw, dones, out);
-    }
-    fn on_restart(&mut self) {
-        self.nets.restart_episodes();
-    }
-    fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
-        self.nets.head.to_env_actions(actions, out);
     }
     fn train_on_rollout(&mut self) -> RolloutUpdate {
         let stats = self.update();

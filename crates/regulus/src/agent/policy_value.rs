@@ -18,7 +18,7 @@ use crate::env::{EnvError, RunningMeanStd, Space};
 use crate::nn::{
     categorical_backward, categorical_entropy, categorical_log_prob, categorical_log_probs,
     categorical_sample, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
-    diag_gaussian_sample, orthogonal_init, Activation, Mlp, MlpSpec,
+    diag_gaussian_sample, orthogonal_init, Activation, Cache, Mlp, MlpSpec,
 };
 use crate::policy::{check_observation, Policy};
 use rand_pcg::Pcg64Mcg;
@@ -522,6 +522,117 @@ impl HeadBatch {
         }
     }
 }
+
+/// The gradient of the plain policy-gradient loss `L = −mean_t(w_t log π(a_t|s_t)) −
+/// c_H mean_t H[π(·|s_t)]` over one batch, with its buffers (A2C: w = Â; REINFORCE: w = Ψ).
+pub(crate) struct PolicyGradient {
+    cache: Cache,
+    head_batch: HeadBatch,
+    log_probs: Vec<f32>,
+    grad_log_probs: Vec<f32>,
+    grad_out: Vec<f32>,
+    /// ∂L/∂θ of the actor, after [`PolicyGradient::backward`].
+    pub actor_grads: Vec<f32>,
+    /// ∂L/∂log σ (empty for a categorical head), after [`PolicyGradient::backward`].
+    pub log_std_grads: Vec<f32>,
+    rows: usize,
+}
+
+impl PolicyGradient {
+    /// Buffers for batches of up to `rows` rows (more rows grow them).
+    pub fn new(nets: &PolicyValue, rows: usize) -> Self {
+        let rows = rows.max(1);
+        Self {
+            cache: Cache::new(nets.actor.spec(), rows),
+            head_batch: HeadBatch::new(&nets.head, rows),
+            log_probs: vec![0.0; rows],
+            grad_log_probs: vec![0.0; rows],
+            grad_out: vec![0.0; rows * nets.head.output_dim()],
+            actor_grads: vec![0.0; nets.actor.num_params()],
+            log_std_grads: vec![0.0; nets.head.log_std().len()],
+            rows,
+        }
+    }
+
+    /// Writes ∂L/∂θ and ∂L/∂log σ for the batch of `obs` (`m × obs_dim`), the stored
+    /// `actions` and their weights `w` (`m`); returns `−mean(w log π)` and the mean entropy.
+    pub fn backward(
+        &mut self,
+        nets: &mut PolicyValue,
+        obs: &[f32],
+        actions: &[f32],
+        w: &[f32],
+        ent_coef: f32,
+    ) -> (f64, f64) {
+        let m = w.len();
+        if m > self.rows {
+            *self = Self::new(nets, m.next_power_of_two());
+        }
+        let out_dim = nets.head.output_dim();
+        let out = nets.actor.forward(obs, m, &mut self.cache);
+        let log_probs = &mut self.log_probs[..m];
+        self.head_batch.log_probs(&nets.head, out, actions, log_probs);
+        let inv_m = 1.0 / m as f32;
+        let mut loss = 0.0f64;
+        for ((g, &wt), &lp) in self.grad_log_probs[..m].iter_mut().zip(w).zip(log_probs.iter()) {
+            loss -= (wt * lp) as f64;
+            *g = -wt * inv_m;
+        }
+        let entropy = self.head_batch.mean_entropy(&nets.head, m);
+        let grad_out = &mut self.grad_out[..m * out_dim];
+        self.head_batch.backward(
+            &nets.head,
+            out,
+            actions,
+            &self.grad_log_probs[..m],
+            ent_coef,
+            grad_out,
+            &mut self.log_std_grads,
+        );
+        self.actor_grads.fill(0.0);
+        nets.actor.backward(&mut self.cache, grad_out, &mut self.actor_grads, None);
+        (loss / m as f64, entropy)
+    }
+}
+
+/// The [`crate::agent::OnPolicyAgent`] methods of an agent whose `nets` field is a
+/// [`PolicyValue`], whose `rollout` field is its rollout and whose `rng` field samples its
+/// actions: they only pass through (PPO, A2C, REINFORCE).
+macro_rules! on_policy_nets_methods {
+    () => {
+        fn obs_dim(&self) -> usize {
+            self.nets.obs_dim()
+        }
+        fn act_dim(&self) -> usize {
+            self.nets.head.action_dim()
+        }
+        fn discrete_actions(&self) -> Option<usize> {
+            self.nets.head.discrete_actions()
+        }
+        fn rollout_mut(&mut self) -> &mut crate::replay::RolloutBuffer {
+            &mut self.rollout
+        }
+        fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
+            self.nets.prepare_observations(obs, out, update_stats);
+        }
+        fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
+            self.nets.act(obs, &mut self.rng, actions, log_probs, values);
+        }
+        fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
+            self.nets.predict_values(obs, out);
+        }
+        fn learning_rewards(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
+            self.nets.learning_rewards(raw, dones, out);
+        }
+        fn on_restart(&mut self) {
+            self.nets.restart_episodes();
+        }
+        fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
+            self.nets.head.to_env_actions(actions, out);
+        }
+    };
+}
+pub(crate) use on_policy_nets_methods;
 
 /// Writes observations (`rows × dim`) as f32, normalized when `rms` is given.
 pub(crate) fn prepare_obs(rms: Option<&RunningMeanStd>, obs: &[f64], out: &mut [f32]) {

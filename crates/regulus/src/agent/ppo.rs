@@ -32,7 +32,8 @@
 use super::config_checks::{actor_critic_loss, network_and_discount, rollout_shape};
 use super::persist::{self, Slot};
 use super::policy_value::{
-    prepare_obs, ActionHead, HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue, RewardScalerBits,
+    on_policy_nets_methods, prepare_obs, ActionHead, HeadBatch, HeadState, NetsSpec, OnPolicyPolicy,
+    PolicyValue, RewardScalerBits,
 };
 use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
 use crate::env::{RunningMeanStd, Space};
@@ -542,6 +543,7 @@ impl Agent for Ppo {
 }
 
 impl OnPolicyAgent for Ppo {
+    on_policy_nets_methods!();
     fn rollout_spec(&self) -> RolloutSpec {
         let c = &self.config;
         RolloutSpec {
@@ -552,36 +554,6 @@ impl OnPolicyAgent for Ppo {
             gamma: c.gamma,
             gae_lambda: c.gae_lambda,
         }
-    }
-    fn obs_dim(&self) -> usize {
-        self.nets.obs_dim()
-    }
-    fn act_dim(&self) -> usize {
-        self.nets.head.action_dim()
-    }
-    fn discrete_actions(&self) -> Option<usize> {
-        self.nets.head.discrete_actions()
-    }
-    fn rollout_mut(&mut self) -> &mut RolloutBuffer {
-        &mut self.rollout
-    }
-    fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
-        self.nets.prepare_observations(obs, out, update_stats);
-    }
-    fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
-        self.nets.act(obs, &mut self.rng, actions, log_probs, values);
-    }
-    fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
-        self.nets.predict_values(obs, out);
-    }
-    fn learning_rewards(&mut self, raw: &[f64], dones: &[bool], out: &mut [f32]) {
-        self.nets.learning_rewards(raw, dones, out);
-    }
-    fn on_restart(&mut self) {
-        self.nets.restart_episodes();
-    }
-    fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
-        self.nets.head.to_env_actions(actions, out);
     }
     fn train_on_rollout(&mut self) -> RolloutUpdate {
         let stats = self.update();

@@ -28,7 +28,9 @@
 
 use super::config_checks::{actor_critic_loss, network_and_discount};
 use super::persist::{self, Slot};
-use super::policy_value::{HeadBatch, HeadState, NetsSpec, OnPolicyPolicy, PolicyValue};
+use super::policy_value::{
+    on_policy_nets_methods, HeadState, NetsSpec, OnPolicyPolicy, PolicyGradient, PolicyValue,
+};
 use super::{Agent, AgentError, OnPolicyAgent, RolloutSpec, RolloutUpdate, UpdateStats};
 use crate::env::Space;
 use crate::nn::{mse, Activation, Adam, AdamConfig, Cache, Mlp};
@@ -167,17 +169,11 @@ pub struct Reinforce {
     rollout: RolloutBuffer,
     rng: Pcg64Mcg,
     // Buffers of the update, grown with the largest batch seen.
-    actor_cache: Cache,
+    policy_gradient: PolicyGradient,
     critic_cache: Option<Cache>,
-    head_batch: HeadBatch,
     psi: Vec<f32>,
-    log_probs: Vec<f32>,
-    grad_log_probs: Vec<f32>,
-    grad_out: Vec<f32>,
     grad_values: Vec<f32>,
-    actor_grads: Vec<f32>,
     critic_grads: Vec<f32>,
-    log_std_grads: Vec<f32>,
     rows: usize,
 }
 
@@ -213,17 +209,11 @@ impl Reinforce {
             log_std_adam: adam(d_std, config.learning_rate),
             critic_adam: nets.critic.as_ref().map(|c| adam(c.num_params(), config.value_learning_rate)),
             rollout: RolloutBuffer::growable(1024, 1, obs_dim, nets.head.action_dim()),
-            actor_cache: Cache::new(nets.actor.spec(), rows),
+            policy_gradient: PolicyGradient::new(&nets, rows),
             critic_cache: nets.critic.as_ref().map(|c| Cache::new(c.spec(), rows)),
-            head_batch: HeadBatch::new(&nets.head, rows),
             psi: Vec::new(),
-            log_probs: Vec::new(),
-            grad_log_probs: Vec::new(),
-            grad_out: Vec::new(),
             grad_values: Vec::new(),
-            actor_grads: vec![0.0; nets.actor.num_params()],
             critic_grads: vec![0.0; nets.critic.as_ref().map_or(0, Mlp::num_params)],
-            log_std_grads: vec![0.0; d_std],
             nets,
             config,
             rng,
@@ -257,14 +247,11 @@ impl Reinforce {
             return;
         }
         let rows = m.next_power_of_two();
-        let out_dim = self.nets.head.output_dim();
-        self.actor_cache = Cache::new(self.nets.actor.spec(), rows);
+        self.policy_gradient = PolicyGradient::new(&self.nets, rows);
         self.critic_cache = self.nets.critic.as_ref().map(|c| Cache::new(c.spec(), rows));
-        self.head_batch = HeadBatch::new(&self.nets.head, rows);
-        for v in [&mut self.psi, &mut self.log_probs, &mut self.grad_log_probs, &mut self.grad_values] {
+        for v in [&mut self.psi, &mut self.grad_values] {
             v.resize(rows, 0.0);
         }
-        self.grad_out.resize(rows * out_dim, 0.0);
         self.rows = rows;
     }
 
@@ -316,37 +303,16 @@ impl Reinforce {
             psi.iter_mut().for_each(|a| *a = (*a - mean) / (std + 1e-8));
         }
         let nets = &mut self.nets;
-        let (ad, out_dim) = (nets.head.action_dim(), nets.head.output_dim());
+        let ad = nets.head.action_dim();
         let (obs, actions) = (self.rollout.obs(), &self.rollout.actions()[..m * ad]);
 
         // 3. The policy: L = −mean(Ψ log π) − c_H mean H.
-        let out = nets.actor.forward(obs, m, &mut self.actor_cache);
-        let log_probs = &mut self.log_probs[..m];
-        self.head_batch.log_probs(&nets.head, out, actions, log_probs);
-        let inv_m = 1.0 / m as f32;
-        let mut policy_loss = 0.0f64;
-        for ((g, &p), &lp) in self.grad_log_probs[..m].iter_mut().zip(psi.iter()).zip(log_probs.iter()) {
-            policy_loss -= (p * lp) as f64;
-            *g = -p * inv_m;
-        }
-        stats.policy_loss = policy_loss / m as f64;
-        stats.entropy = self.head_batch.mean_entropy(&nets.head, m);
-        let grad_out = &mut self.grad_out[..m * out_dim];
-        self.head_batch.backward(
-            &nets.head,
-            out,
-            actions,
-            &self.grad_log_probs[..m],
-            c.ent_coef as f32,
-            grad_out,
-            &mut self.log_std_grads,
-        );
-        self.actor_grads.fill(0.0);
-        nets.actor.backward(&mut self.actor_cache, grad_out, &mut self.actor_grads, None);
-        let sq: f64 = self.actor_grads.iter().chain(&self.log_std_grads).map(|&g| (g as f64).powi(2)).sum();
+        let pg = &mut self.policy_gradient;
+        (stats.policy_loss, stats.entropy) = pg.backward(nets, obs, actions, psi, c.ent_coef as f32);
+        let sq: f64 = pg.actor_grads.iter().chain(&pg.log_std_grads).map(|&g| (g as f64).powi(2)).sum();
         stats.grad_norm = sq.sqrt();
-        self.actor_adam.step(nets.actor.params_mut(), &self.actor_grads);
-        self.log_std_adam.step(nets.head.log_std_mut(), &self.log_std_grads);
+        self.actor_adam.step(nets.actor.params_mut(), &pg.actor_grads);
+        self.log_std_adam.step(nets.head.log_std_mut(), &pg.log_std_grads);
 
         // 4. The baseline: least squares to the returns G_t.
         if let (Some(critic), Some(cache), Some(adam)) =
@@ -444,6 +410,7 @@ impl Agent for Reinforce {
 }
 
 impl OnPolicyAgent for Reinforce {
+    on_policy_nets_methods!();
     fn rollout_spec(&self) -> RolloutSpec {
         let c = &self.config;
         // λ = 1: the advantages are the Monte-Carlo returns minus V (minus 0 without a
@@ -456,30 +423,6 @@ impl OnPolicyAgent for Reinforce {
             gamma: c.gamma,
             gae_lambda: 1.0,
         }
-    }
-    fn obs_dim(&self) -> usize {
-        self.nets.obs_dim()
-    }
-    fn act_dim(&self) -> usize {
-        self.nets.head.action_dim()
-    }
-    fn discrete_actions(&self) -> Option<usize> {
-        self.nets.head.discrete_actions()
-    }
-    fn rollout_mut(&mut self) -> &mut RolloutBuffer {
-        &mut self.rollout
-    }
-    fn prepare_observations(&mut self, obs: &[f64], out: &mut [f32], update_stats: bool) {
-        self.nets.prepare_observations(obs, out, update_stats);
-    }
-    fn act(&mut self, obs: &[f32], actions: &mut [f32], log_probs: &mut [f32], values: &mut [f32]) {
-        self.nets.act(obs, &mut self.rng, actions, log_probs, values);
-    }
-    fn predict_values(&self, obs: &[f32], out: &mut [f32]) {
-        self.nets.predict_values(obs, out);
-    }
-    fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
-        self.nets.head.to_env_actions(actions, out);
     }
     fn train_on_rollout(&mut self) -> RolloutUpdate {
         let stats = self.update();
