@@ -100,9 +100,7 @@ pub fn train(
             // A window of rollouts makes a row; the open window travels in the checkpoint.
             state.pending_updates.push(record);
             if state.pending_updates.len() >= spec.rollouts_per_row {
-                let row = UpdateRecord::mean(&state.pending_updates);
-                state.pending_updates.clear();
-                log.as_mut().map(|l| l.update(&row)).transpose()?;
+                close_window(state, log.as_mut())?;
             }
         }
         // 4. Evaluate.
@@ -133,14 +131,20 @@ pub fn train(
         } else {
             if !state.pending_updates.is_empty() {
                 // The run's last, partial window of rollouts is a row of its own.
-                let row = UpdateRecord::mean(&state.pending_updates);
-                state.pending_updates.clear();
-                log.as_mut().map(|l| l.update(&row)).transpose()?;
+                close_window(state, log.as_mut())?;
             }
             shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
         }
     }
     Ok(shared::summary(state, start_step, interrupted, started))
+}
+
+/// Writes the mean of the open window of rollouts as a row of `updates.csv` and empties it.
+fn close_window(state: &mut LoopState, log: Option<&mut MetricsLog>) -> Result<(), TrainError> {
+    let row = UpdateRecord::mean(&state.pending_updates);
+    state.pending_updates.clear();
+    log.map(|l| l.update(&row)).transpose()?;
+    Ok(())
 }
 
 fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) -> Result<(), TrainError> {
