@@ -604,6 +604,35 @@ fn only_the_preactivation_penalty_reaches_a_saturated_actor() {
 }
 
 #[test]
+fn inverting_gradients_move_a_saturated_actor_back_inside_its_bounds() {
+    // The actor's output is z = ±20 for every state (tanh′ rounds to 0). With inverting
+    // gradients each row's ∇_a Q reaches z scaled by the distance to the bound it points at:
+    // 0 towards the bound the actor sits on, 1 towards the other. So the output bias can
+    // only move inwards, and Adam's first step moves it by the learning rate (the critic
+    // is random: its ∇_a Q points inwards on some rows of the batch).
+    let mut replay = random_replay(&ReplayConfig::Uniform, 64, 9);
+    for (z, inwards) in [(20.0f32, -1.0f32), (-20.0, 1.0)] {
+        let mut agent = small_agent(Td3Config { inverting_gradients: true, ..small_config() });
+        let last = *agent.actor().layers().last().unwrap();
+        let p = agent.actor_mut().params_mut();
+        p[last.weight_offset..last.bias_offset].fill(0.0);
+        p[last.bias_offset] = z;
+        let before = agent.actor().params()[last.bias_offset];
+        agent.update(replay.as_mut(), &mut Pcg64Mcg::seed_from_u64(5));
+        let after = agent.actor().params()[last.bias_offset];
+        assert!(((after - before) * inwards - 1e-3).abs() < 1e-5, "z = {z}: bias {before} → {after}");
+    }
+    // An actor inside the box is moved either way, and DDPG passes the switch on.
+    let mut replay_inside = random_replay(&ReplayConfig::Uniform, 64, 9);
+    let mut agent = small_agent(Td3Config { inverting_gradients: true, ..small_config() });
+    let before = agent.actor().params().to_vec();
+    agent.update(replay_inside.as_mut(), &mut Pcg64Mcg::seed_from_u64(5));
+    assert!(largest_change(&before, agent.actor().params()) > 5e-4);
+    let ddpg = DdpgConfig { inverting_gradients: true, ..DdpgConfig::default() };
+    assert!(ddpg.to_td3().inverting_gradients);
+}
+
+#[test]
 fn the_action_penalty_and_critic_weight_decay_shrink_what_they_act_on() {
     // λ_a = 100 outweighs the critic's gradient: the actor's actions move towards 0. λ_w = 1
     // shrinks the critic's weights against no decay over the same 50 updates.

@@ -61,6 +61,10 @@ pub struct DdpgConfig {
     /// [`Td3Config::preactivation_l2`].
     #[serde(skip_serializing_if = "is_zero")]
     pub preactivation_l2: f64,
+    /// Inverting gradients through the actor's tanh (default false); see
+    /// [`Td3Config::inverting_gradients`].
+    #[serde(skip_serializing_if = "is_false")]
+    pub inverting_gradients: bool,
     /// Minibatch size N (default 256).
     pub batch_size: usize,
     /// Discount γ (default 0.99).
@@ -104,6 +108,10 @@ fn is_true(v: &bool) -> bool {
     *v
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 fn is_shared(b: &ActorBatch) -> bool {
     *b == ActorBatch::Shared
 }
@@ -122,6 +130,7 @@ impl Default for DdpgConfig {
             critic_weight_decay: td3.critic_weight_decay,
             action_l2: td3.action_l2,
             preactivation_l2: td3.preactivation_l2,
+            inverting_gradients: td3.inverting_gradients,
             batch_size: td3.batch_size,
             gamma: td3.gamma,
             tau: td3.tau,
@@ -147,6 +156,7 @@ impl DdpgConfig {
             critic_weight_decay: self.critic_weight_decay,
             action_l2: self.action_l2,
             preactivation_l2: self.preactivation_l2,
+            inverting_gradients: self.inverting_gradients,
             batch_size: self.batch_size,
             gamma: self.gamma,
             tau: self.tau,

@@ -96,6 +96,15 @@ pub struct Td3Config {
     /// bound by an early critic is always pulled back to where ∇_a Q reaches it again.
     #[serde(skip_serializing_if = "is_zero")]
     pub preactivation_l2: f64,
+    /// Back-propagate ∇_a Q into the actor's pre-tanh outputs z with Hausknecht & Stone's
+    /// inverting gradients (2016, "Deep Reinforcement Learning in Parameterized Action Space",
+    /// §4.3.3) in place of tanh′(z) (default false). tanh′ = (1 − a)(1 + a) shrinks the
+    /// gradient towards *both* bounds; the inverted factor shrinks it only towards the bound
+    /// it points at: (1 − a)/2 where ∇_a Q asks for a larger a, (1 + a)/2 where it asks for a
+    /// smaller one. An actor pinned at a bound by an early critic therefore moves off it at
+    /// full rate as soon as the critic prefers the inside, instead of never (tanh′(−9) < 1e-7).
+    #[serde(skip_serializing_if = "is_false")]
+    pub inverting_gradients: bool,
     /// Minibatch size N (default 256).
     pub batch_size: usize,
     /// Discount γ (default 0.99).
@@ -200,6 +209,10 @@ fn is_true(v: &bool) -> bool {
     *v
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 impl Default for Td3Config {
     fn default() -> Self {
         Self {
@@ -209,6 +222,7 @@ impl Default for Td3Config {
             critic_weight_decay: 0.0,
             action_l2: 0.0,
             preactivation_l2: 0.0,
+            inverting_gradients: false,
             batch_size: 256,
             gamma: 0.99,
             tau: 0.005,
@@ -692,12 +706,27 @@ impl Td3 {
                 }
             }
             self.actor_grads.fill(0.0);
-            if lz > 0.0 {
-                self.actor.output_preactivation(&self.actor_cache, &mut self.actor_z);
+            let inverting = self.config.inverting_gradients;
+            if lz > 0.0 || inverting {
+                // dL/dz from dL/da: tanh′(z) = 1 − a², or the inverted factor of the
+                // bound the descent direction −dL/da points at.
+                if lz > 0.0 {
+                    self.actor.output_preactivation(&self.actor_cache, &mut self.actor_z);
+                }
                 let u = self.actor_cache.output();
-                for ((g, &a), &z) in self.grad_actor_out.iter_mut().zip(u).zip(&self.actor_z) {
-                    *g = *g * (1.0 - a * a) + lz as f32 * scale * z;
-                    penalty += lz * (z as f64).powi(2);
+                for (i, (g, &a)) in self.grad_actor_out.iter_mut().zip(u).enumerate() {
+                    *g *= if !inverting {
+                        1.0 - a * a
+                    } else if *g < 0.0 {
+                        0.5 * (1.0 - a)
+                    } else {
+                        0.5 * (1.0 + a)
+                    };
+                    if lz > 0.0 {
+                        let z = self.actor_z[i];
+                        *g += lz as f32 * scale * z;
+                        penalty += lz * (z as f64).powi(2);
+                    }
                 }
                 self.actor.backward_preactivation(
                     &mut self.actor_cache,
