@@ -1,7 +1,7 @@
 //! `regulus solve`: solve a finite MDP (the slides' gridworld or a file) and print V* and π*.
 //!
 //! ```text
-//! regulus solve --mdp gridworld|FILE --method vi|pi|lp|q-learning|sarsa
+//! regulus solve --mdp gridworld|FILE --method vi|pi|lp|q-learning|sarsa|qac
 //!               [--iterations K] [--noise 0.2] [--gamma 0.9] [--json]
 //! ```
 //!
@@ -28,13 +28,14 @@ pub struct SolveArgs {
     #[arg(long, default_value = "gridworld")]
     pub mdp: String,
 
-    /// Solver: value iteration, policy iteration, the linear program, Q-learning or SARSA.
+    /// Solver: value iteration, policy iteration, the linear program, Q-learning, SARSA or the
+    /// slides' simple actor-critic.
     #[arg(long, value_enum, default_value_t = Method::Vi)]
     pub method: Method,
 
     /// vi: run exactly K sweeps from V = 0 (iteration 1 is the first sweep); pi: at most K
-    /// evaluate-improve rounds; q-learning/sarsa: K episodes [default: until converged; 40000
-    /// episodes].
+    /// evaluate-improve rounds; q-learning/sarsa: K episodes; qac: K env steps [default: until
+    /// converged; 40000 episodes; 20000 steps].
     #[arg(long, value_name = "K")]
     pub iterations: Option<usize>,
 
@@ -59,7 +60,7 @@ pub struct SolveArgs {
     #[arg(long, value_enum, default_value_t = ExplorationKind::EpsilonGreedy)]
     pub exploration: ExplorationKind,
 
-    /// Seed of q-learning/sarsa.
+    /// Seed of q-learning/sarsa/qac.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
 
@@ -82,6 +83,8 @@ pub enum Method {
     QLearning,
     /// Tabular SARSA.
     Sarsa,
+    /// The slides' simple actor-critic (Algorithm 3) with tables.
+    Qac,
 }
 
 impl From<Method> for problem::Method {
@@ -92,6 +95,7 @@ impl From<Method> for problem::Method {
             Method::Lp => problem::Method::LinearProgram,
             Method::QLearning => problem::Method::QLearning,
             Method::Sarsa => problem::Method::Sarsa,
+            Method::Qac => problem::Method::ActorCritic,
         }
     }
 }
@@ -145,6 +149,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         value["method"] = json!(method.name());
         value["gamma"] = json!(problem.mdp().gamma());
         value["converged"] = json!(outcome.converged);
+        value["steps"] = json!(outcome.steps);
         println!("{}", serde_json::to_string_pretty(&value)?);
         return Ok(());
     }
@@ -152,7 +157,10 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     let gamma = problem.mdp().gamma();
     let after = match (outcome.iterations, args.method, outcome.converged) {
         (None, _, _) => "optimal values".to_string(),
-        (Some(k), _, _) if method.is_tabular_learning() => format!("values after {k} episodes"),
+        (Some(k), Method::Qac, _) => format!("values after {k} steps"),
+        (Some(k), _, _) if method.is_tabular_learning() => {
+            format!("values after {k} episodes ({} steps)", outcome.steps.unwrap_or(0))
+        }
         (Some(k), Method::Pi, Some(true)) => format!("values after {k} rounds (converged)"),
         (Some(k), Method::Pi, _) => format!("values after {k} rounds"),
         (Some(k), _, Some(true)) if args.iterations.is_none() => {

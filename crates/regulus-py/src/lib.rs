@@ -286,7 +286,7 @@ fn lqr<'py>(
 
 /// Solves a finite MDP: the slides' gridworld (`mdp = "gridworld"`) or a file (a gridworld
 /// `.txt`/`.toml` map, a graph MDP `.csv`/`.toml`), by `method` ("vi", "pi", "lp",
-/// "q-learning", "sarsa"), as `regulus solve` does; returns (values, policy) with one entry
+/// "q-learning", "sarsa", "qac"), as `regulus solve` does; returns (values, policy) with one entry
 /// per state (policy: action name or None at terminal states).
 #[pyfunction]
 #[pyo3(signature = (mdp = "gridworld", method = "vi", gamma = None, noise = None, living_reward = None, iterations = None, seed = 0))]

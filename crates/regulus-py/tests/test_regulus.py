@@ -125,6 +125,9 @@ def test_solve_offers_the_cli_methods():
     again, _ = regulus.solve("gridworld", "q-learning", iterations=3000, seed=1)
     assert learned == again and len(learned) == len(exact) and len(policy) == len(exact)
     assert len(regulus.solve("gridworld", "sarsa", iterations=500)[0]) == len(exact)
+    _, qac_policy = regulus.solve("gridworld", "qac", seed=3)
+    _, vi_policy = regulus.solve("gridworld", "vi")
+    assert sum(a == b for a, b in zip(qac_policy, vi_policy)) >= len(vi_policy) - 2
     costly, _ = regulus.solve("gridworld", "vi", living_reward=-0.5)
     assert sum(costly) < sum(exact)
     with pytest.raises(ValueError, match="q-learning"):

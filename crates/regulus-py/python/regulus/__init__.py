@@ -150,7 +150,8 @@ def solve(mdp: str = "gridworld", method: str = "vi", gamma: Optional[float] = N
           iterations: Optional[int] = None, seed: int = 0):
     """Solves a finite MDP as ``regulus solve`` does: the slides' gridworld or a file (gridworld
     map ``.txt``/``.toml``, graph MDP ``.csv``/``.toml``), by ``method`` ("vi", "pi", "lp",
-    "q-learning" or "sarsa"); returns (values, policy), one entry per state."""
+    "q-learning", "sarsa" or "qac", the slides' simple actor-critic); returns (values,
+    policy), one entry per state."""
     return _core.solve(mdp, method, gamma, noise, living_reward, iterations, seed)
 
 

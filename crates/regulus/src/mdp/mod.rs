@@ -7,6 +7,7 @@
 //! * Exact solvers: [`value_iteration`], [`policy_iteration`], [`lp`] (the slides' linear
 //!   program). They agree to round-off on every MDP.
 //! * [`tabular`]: Q-learning (thesis eq. 2.8) and SARSA, which only sample the model.
+//! * [`actor_critic`]: the slides' simple actor-critic (their Algorithm 3) with tables.
 //! * [`problem`]: loading a problem by name or file and solving it by any method (what the
 //!   CLI's `regulus solve` and Python's `regulus.solve` share).
 //!
@@ -17,6 +18,7 @@
 //! assert!(vi.converged);
 //! ```
 
+pub mod actor_critic;
 pub mod env;
 mod error;
 pub mod graph;

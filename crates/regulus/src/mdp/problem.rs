@@ -9,6 +9,7 @@
 //! | `FILE.toml` with `map` | a gridworld with its settings ([`GridworldConfig`]) |
 //! | `FILE.toml` with `matrix`, `FILE.csv` | a graph MDP (thesis §3.1, [`GraphMdp`]) |
 
+use super::actor_critic::{simple_actor_critic, ActorCriticConfig};
 use super::graph::GraphMdp;
 use super::gridworld::{Gridworld, GridworldConfig};
 use super::lp::solve_lp;
@@ -126,19 +127,22 @@ pub enum Method {
     QLearning,
     /// Tabular SARSA.
     Sarsa,
+    /// The slides' simple actor-critic (Algorithm 3) with tables.
+    ActorCritic,
 }
 
 impl Method {
     /// Every method, in the order the docs list them.
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::ValueIteration,
         Method::PolicyIteration,
         Method::LinearProgram,
         Method::QLearning,
         Method::Sarsa,
+        Method::ActorCritic,
     ];
 
-    /// The short name both front ends take (`vi`, `pi`, `lp`, `q-learning`, `sarsa`).
+    /// The short name both front ends take (`vi`, `pi`, `lp`, `q-learning`, `sarsa`, `qac`).
     pub fn name(self) -> &'static str {
         match self {
             Method::ValueIteration => "vi",
@@ -146,6 +150,7 @@ impl Method {
             Method::LinearProgram => "lp",
             Method::QLearning => "q-learning",
             Method::Sarsa => "sarsa",
+            Method::ActorCritic => "qac",
         }
     }
 
@@ -157,12 +162,14 @@ impl Method {
             Method::LinearProgram => "Linear program",
             Method::QLearning => "Q-learning",
             Method::Sarsa => "SARSA",
+            Method::ActorCritic => "Simple actor-critic",
         }
     }
 
-    /// Whether the method learns from samples (its iterations count episodes).
+    /// Whether the method learns from samples (its iterations count episodes, or for the
+    /// actor-critic env steps).
     pub fn is_tabular_learning(self) -> bool {
-        matches!(self, Method::QLearning | Method::Sarsa)
+        matches!(self, Method::QLearning | Method::Sarsa | Method::ActorCritic)
     }
 }
 
@@ -190,8 +197,9 @@ pub enum ExplorationKind {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveOptions {
     /// Value iteration: exactly this many sweeps from V = 0; policy iteration: at most this
-    /// many rounds; Q-learning and SARSA: this many episodes. `None`: until converged (the
-    /// learners: their default episode count). The linear program takes none.
+    /// many rounds; Q-learning and SARSA: this many episodes; the actor-critic: this many env
+    /// steps. `None`: until converged (the learners: their default episode or step count).
+    /// The linear program takes none.
     pub iterations: Option<usize>,
     /// Value iteration stops when successive sweeps differ by less than this.
     pub epsilon: f64,
@@ -216,6 +224,8 @@ pub struct Outcome {
     pub iterations: Option<usize>,
     /// Whether the method converged (unknown for the learners).
     pub converged: Option<bool>,
+    /// Env steps the learners sampled (none for the exact solvers).
+    pub steps: Option<usize>,
 }
 
 /// Solves `mdp` by `method`.
@@ -228,7 +238,12 @@ pub fn solve(mdp: &Mdp, method: Method, options: &SolveOptions) -> Result<Outcom
                 ..Default::default()
             };
             let r = value_iteration(mdp, &config)?;
-            Outcome { solution: r.solution, iterations: Some(r.iterations), converged: Some(r.converged) }
+            Outcome {
+                solution: r.solution,
+                iterations: Some(r.iterations),
+                converged: Some(r.converged),
+                steps: None,
+            }
         }
         Method::PolicyIteration => {
             let mut config = PolicyIterationConfig::default();
@@ -236,13 +251,18 @@ pub fn solve(mdp: &Mdp, method: Method, options: &SolveOptions) -> Result<Outcom
                 config.max_iterations = k;
             }
             let r = policy_iteration(mdp, &config)?;
-            Outcome { solution: r.solution, iterations: Some(r.iterations), converged: Some(r.converged) }
+            Outcome {
+                solution: r.solution,
+                iterations: Some(r.iterations),
+                converged: Some(r.converged),
+                steps: None,
+            }
         }
         Method::LinearProgram => {
             if options.iterations.is_some() {
                 return Err(problem("iterations do not apply to the linear program (the simplex runs to the optimum); use them with vi, pi, q-learning or sarsa".into()));
             }
-            Outcome { solution: solve_lp(mdp)?, iterations: None, converged: Some(true) }
+            Outcome { solution: solve_lp(mdp)?, iterations: None, converged: Some(true), steps: None }
         }
         Method::QLearning | Method::Sarsa => {
             let mut config = TabularConfig { seed: options.seed, ..Default::default() };
@@ -258,7 +278,28 @@ pub fn solve(mdp: &Mdp, method: Method, options: &SolveOptions) -> Result<Outcom
             }
             let r =
                 if method == Method::QLearning { q_learning(mdp, &config)? } else { sarsa(mdp, &config)? };
-            Outcome { solution: r.solution, iterations: Some(config.episodes), converged: None }
+            Outcome {
+                solution: r.solution,
+                iterations: Some(config.episodes),
+                converged: None,
+                steps: Some(r.total_steps),
+            }
+        }
+        Method::ActorCritic => {
+            if options.exploration != ExplorationKind::EpsilonGreedy {
+                return Err(problem("the actor-critic explores by sampling its own softmax policy; --exploration applies to q-learning and sarsa only".into()));
+            }
+            let mut config = ActorCriticConfig { seed: options.seed, ..Default::default() };
+            if let Some(k) = options.iterations {
+                config.steps = k;
+            }
+            let r = simple_actor_critic(mdp, &config)?;
+            Outcome {
+                solution: r.solution,
+                iterations: Some(config.steps),
+                converged: None,
+                steps: Some(config.steps),
+            }
         }
     })
 }
