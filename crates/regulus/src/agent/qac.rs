@@ -23,7 +23,9 @@
 //! Networks: the actor outputs the logits of π_θ(·|s), the critic the row Q_w(s, ·); with no
 //! hidden layers (`hidden = []`, `critic_hidden = []`) both are linear in the observation,
 //! which for the one-hot observations of a finite MDP (the slides' gridworld through
-//! [`crate::mdp::env::MdpEnv`]) makes them tabular: a softmax policy table and a Q table.
+//! [`crate::mdp::env::MdpEnv`]) makes them a softmax policy table and a Q table, up to the
+//! output bias every state shares. [`crate::mdp::actor_critic`] runs the same updates on
+//! tables exactly (`regulus solve --method qac`).
 //!
 //! The loop drives it as an on-policy agent with rollouts of one step of one env copy; a row of
 //! `updates.csv` averages `steps_per_row` steps.
