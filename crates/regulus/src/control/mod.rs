@@ -1,11 +1,14 @@
-//! Optimal control: linearization, Riccati equations, LQR and the hybrid LQR + RL controller.
+//! Optimal control and estimation: linearization, Riccati equations, LQR, Kalman filters and
+//! the hybrid LQR + RL controller.
 
 pub mod expm;
 pub mod hybrid;
+pub mod kalman;
 pub mod linearize;
 pub mod lqr;
 pub mod riccati;
 
 pub use hybrid::{HybridPolicy, LinearityFactor};
+pub use kalman::{dlqe, lqe, ContinuousKalman, DiscreteKalman, KalmanError, KalmanFilter};
 pub use linearize::{linearize, zero_order_hold, Linearization};
 pub use lqr::{Design, Lqr, LqrError, LqrPolicy};
