@@ -2,6 +2,7 @@
 
 mod env_file;
 mod envs;
+mod lqe;
 mod lqr;
 mod plot;
 mod plot_robot;
@@ -28,6 +29,8 @@ enum Command {
     Envs(envs::EnvsArgs),
     /// Design an LQR for an env's plant: K, P, closed-loop eigenvalues, residual.
     Lqr(lqr::LqrArgs),
+    /// Design a Kalman estimator for an env's plant: L, M, P, Z and the estimator poles.
+    Lqe(lqe::LqeArgs),
     /// Solve a finite MDP (the slides' gridworld or a graph MDP) exactly or by learning.
     Solve(solve::SolveArgs),
     /// Reproduce every experiment of the thesis and the survey's comparison, with REPORT.md.
@@ -77,6 +80,7 @@ fn main() {
     let result = match &cli.command {
         Command::Envs(args) => envs::run(args),
         Command::Lqr(args) => lqr::run(args),
+        Command::Lqe(args) => lqe::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Solve(args) => solve::run(args),
         Command::Reproduce(args) => reproduce::run(args),

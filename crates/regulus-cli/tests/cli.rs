@@ -143,6 +143,51 @@ fn lqr_json_has_the_documented_keys_and_the_thesis_gain() {
 }
 
 #[test]
+fn lqe_json_has_the_documented_keys_and_python_controls_gains() {
+    let o = regulus(&[
+        "lqe",
+        "--env",
+        "cartpole-balance",
+        "--discrete",
+        "--measure",
+        "x,theta",
+        "--qn",
+        "1e-4",
+        "--rn",
+        "1e-4",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["A", "C", "Qn", "Rn", "L", "M", "P", "Z", "poles"] {
+        assert!(!v[key].is_null(), "{key} missing");
+    }
+    // tests/fixtures/kalman/kalman.json: control.dlqe on the same model and noise.
+    let path = format!("{}/../../tests/fixtures/kalman/kalman.json", env!("CARGO_MANIFEST_DIR"));
+    let f: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let want =
+        f["plants"].as_array().unwrap().iter().find(|c| c["name"] == "cartpole_balance_discrete").unwrap();
+    let flat = |m: &serde_json::Value| -> Vec<f64> {
+        m.as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+            .collect()
+    };
+    for (got, want) in flat(&v["L"]).iter().zip(flat(&want["l"])) {
+        assert!((got - want).abs() <= 1e-6 * want.abs().max(1e-3), "L: {got} vs {want}");
+    }
+    let o =
+        regulus(&["lqe", "--env", "cartpole-balance", "--measure", "x_dot", "--qn", "1e-4", "--rn", "1e-4"]);
+    assert!(!o.status.success() && stderr(&o).contains("not detectable"), "{}", stderr(&o));
+    let o = regulus(&["lqe", "--env", "cartpole-balance", "--measure", "phi", "--qn", "1", "--rn", "1"]);
+    assert!(stderr(&o).contains("its states are x, x_dot, theta, theta_dot"), "{}", stderr(&o));
+    let o =
+        regulus(&["lqe", "--env", "cartpole-balance", "--measure", "x,theta", "--qn", "1,2", "--rn", "1"]);
+    assert!(stderr(&o).contains("Qn needs one value per state (4)"), "{}", stderr(&o));
+}
+
+#[test]
 fn solve_reproduces_the_slides_second_iteration() {
     let o = regulus(&["solve", "--mdp", "gridworld", "--method", "vi", "--iterations", "2", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));

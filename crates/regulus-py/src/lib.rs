@@ -284,6 +284,80 @@ fn lqr<'py>(
     PyArray2::from_vec2(py, &rows).map_err(value_error)
 }
 
+fn dmatrix(name: &str, m: PyReadonlyArray2<'_, f64>) -> PyResult<nalgebra::DMatrix<f64>> {
+    let a = m.as_array();
+    let (r, c) = a.dim();
+    if r == 0 || c == 0 {
+        return Err(value_error(format!("{name} is empty ({r}×{c}); pass a 2-D array")));
+    }
+    Ok(nalgebra::DMatrix::from_fn(r, c, |i, j| a[[i, j]]))
+}
+
+fn to_numpy<'py>(py: Python<'py>, m: &nalgebra::DMatrix<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect();
+    PyArray2::from_vec2(py, &rows).map_err(value_error)
+}
+
+fn poles(py: Python<'_>, p: &[nalgebra::Complex<f64>]) -> PyResult<PyObject> {
+    let v: Vec<(f64, f64)> = p.iter().map(|z| (z.re, z.im)).collect();
+    Ok(v.into_pyobject(py)?.into_any().unbind())
+}
+
+/// A NumPy matrix handed back to Python.
+type Array2<'py> = Bound<'py, PyArray2<f64>>;
+
+type Matrices<'py> = (
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+);
+
+fn estimator_inputs(m: Matrices<'_>) -> PyResult<[nalgebra::DMatrix<f64>; 5]> {
+    Ok([dmatrix("A", m.0)?, dmatrix("G", m.1)?, dmatrix("C", m.2)?, dmatrix("QN", m.3)?, dmatrix("RN", m.4)?])
+}
+
+/// The continuous Kalman gain, python-control's `lqe(A, G, C, QN, RN)`: (L, P, poles as
+/// (re, im) pairs).
+#[pyfunction]
+#[pyo3(name = "lqe")]
+fn lqe_py<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    g: PyReadonlyArray2<'py, f64>,
+    c: PyReadonlyArray2<'py, f64>,
+    qn: PyReadonlyArray2<'py, f64>,
+    rn: PyReadonlyArray2<'py, f64>,
+) -> PyResult<(Array2<'py>, Array2<'py>, PyObject)> {
+    let [a, g, c, qn, rn] = estimator_inputs((a, g, c, qn, rn))?;
+    let k = regulus::control::lqe(&a, &g, &c, &qn, &rn).map_err(value_error)?;
+    Ok((to_numpy(py, &k.l)?, to_numpy(py, &k.p)?, poles(py, &k.poles)?))
+}
+
+/// The discrete Kalman gains, python-control's `dlqe(A, G, C, QN, RN)` and MATLAB's `dlqe`:
+/// (L, M, P, Z, poles as (re, im) pairs).
+#[pyfunction]
+#[pyo3(name = "dlqe")]
+fn dlqe_py<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    g: PyReadonlyArray2<'py, f64>,
+    c: PyReadonlyArray2<'py, f64>,
+    qn: PyReadonlyArray2<'py, f64>,
+    rn: PyReadonlyArray2<'py, f64>,
+) -> PyResult<(Array2<'py>, Array2<'py>, Array2<'py>, Array2<'py>, PyObject)> {
+    let [a, g, c, qn, rn] = estimator_inputs((a, g, c, qn, rn))?;
+    let k = regulus::control::dlqe(&a, &g, &c, &qn, &rn).map_err(value_error)?;
+    Ok((
+        to_numpy(py, &k.l)?,
+        to_numpy(py, &k.m)?,
+        to_numpy(py, &k.p)?,
+        to_numpy(py, &k.z)?,
+        poles(py, &k.poles)?,
+    ))
+}
+
 /// Solves a finite MDP: the slides' gridworld (`mdp = "gridworld"`) or a file (a gridworld
 /// `.txt`/`.toml` map, a graph MDP `.csv`/`.toml`), by `method` ("vi", "pi", "lp",
 /// "q-learning", "sarsa", "qac"), as `regulus solve` does; returns (values, policy) with one entry
@@ -420,6 +494,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Policy>()?;
     m.add_function(wrap_pyfunction!(env_ids, m)?)?;
     m.add_function(wrap_pyfunction!(lqr, m)?)?;
+    m.add_function(wrap_pyfunction!(lqe_py, m)?)?;
+    m.add_function(wrap_pyfunction!(dlqe_py, m)?)?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(load, m)?)?;

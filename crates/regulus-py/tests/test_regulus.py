@@ -219,3 +219,29 @@ def test_stepping_after_the_episode_ended_warns_as_gymnasium_does():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env.step(0)
+
+
+def test_kalman_gains_match_the_fixture_and_bad_covariances_are_explained():
+    # tests/fixtures/kalman/kalman.json holds python-control's dlqe/lqe on the same inputs.
+    import json
+    import pathlib
+
+    fixture = pathlib.Path(__file__).resolve().parents[3] / "tests" / "fixtures" / "kalman" / "kalman.json"
+    cases = json.loads(fixture.read_text())["random"]
+    for case in cases[:12]:
+        args = [np.array(case[k]) for k in ("a", "g", "c", "qn", "rn")]
+        if case["kind"] == "discrete":
+            L, P, E, M, Z = regulus.dlqe(*args, filter_gains=True)
+            assert np.allclose(M, case["m"], rtol=1e-8, atol=1e-12)
+            assert np.allclose(Z, case["z"], rtol=1e-8, atol=1e-12)
+            assert len(regulus.dlqe(*args)) == 3
+        else:
+            L, P, E = regulus.lqe(*args)
+        assert np.allclose(L, case["l"], rtol=1e-8, atol=1e-12)
+        assert np.allclose(P, case["p"], rtol=1e-8, atol=1e-12)
+        assert E.dtype == complex and len(E) == len(case["a"])
+    a = np.array([[1.0, 0.1], [0.0, 1.0]])
+    with pytest.raises(ValueError, match="not detectable"):
+        regulus.dlqe(a, np.eye(2), [[0.0, 1.0]], np.eye(2), [[0.01]])
+    with pytest.raises(ValueError, match="Qn is not symmetric"):
+        regulus.dlqe(a, np.eye(2), [[1.0, 0.0]], [[1.0, 0.5], [0.0, 1.0]], [[0.01]])

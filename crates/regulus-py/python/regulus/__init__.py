@@ -17,7 +17,7 @@ from gymnasium.vector.utils import batch_space
 
 from . import _core
 
-__all__ = ["RegulusEnv", "RegulusVectorEnv", "env_ids", "lqr", "solve", "train", "load", "register_envs"]
+__all__ = ["RegulusEnv", "RegulusVectorEnv", "env_ids", "lqr", "lqe", "dlqe", "solve", "train", "load", "register_envs"]
 
 
 _GYMNASIUM_PORTS = ("Pendulum-v1", "CartPole-v1")
@@ -143,6 +143,30 @@ def register_envs() -> None:
 def lqr(env_id: str, discrete: bool = False, dt: Optional[float] = None, q=None, r=None) -> np.ndarray:
     """The LQR gain K (u = u* − K(x − x*)) for a regulus env's plant, Q and R from its cost."""
     return _core.lqr(env_id, discrete, dt, None if q is None else list(q), None if r is None else list(r))
+
+
+def _matrix(x) -> np.ndarray:
+    return np.atleast_2d(np.asarray(x, dtype=np.float64))
+
+
+def _poles(pairs) -> np.ndarray:
+    return np.array([complex(re, im) for re, im in pairs])
+
+
+def lqe(A, G, C, QN, RN):
+    """The continuous Kalman gain, as python-control's ``lqe``: returns (L, P, E) with
+    L = P Cᵀ RN⁻¹, P the error covariance and E the estimator poles eig(A − LC)."""
+    L, P, E = _core.lqe(*(_matrix(m) for m in (A, G, C, QN, RN)))
+    return L, P, _poles(E)
+
+
+def dlqe(A, G, C, QN, RN, filter_gains: bool = False):
+    """The discrete Kalman gains, as python-control's ``dlqe``: returns (L, P, E) with the
+    predictor gain L, the a-priori error covariance P and the poles E = eig(A − LC); with
+    ``filter_gains=True`` also MATLAB's filter gain M (L = A M) and the a-posteriori covariance
+    Z: (L, P, E, M, Z)."""
+    L, M, P, Z, E = _core.dlqe(*(_matrix(m) for m in (A, G, C, QN, RN)))
+    return (L, P, _poles(E), M, Z) if filter_gains else (L, P, _poles(E))
 
 
 def solve(mdp: str = "gridworld", method: str = "vi", gamma: Optional[float] = None,

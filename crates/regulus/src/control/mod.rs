@@ -1,6 +1,7 @@
 //! Optimal control and estimation: linearization, Riccati equations, LQR, Kalman filters and
 //! the hybrid LQR + RL controller.
 
+pub mod estimator;
 pub mod expm;
 pub mod hybrid;
 pub mod kalman;
