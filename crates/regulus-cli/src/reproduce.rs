@@ -25,7 +25,7 @@ pub struct ReproduceArgs {
     /// The first seed: the runs of every study use SEED, SEED+1, … [default: 0].
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, comparison);
+    /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, comparison, pg);
     /// with --resume into one directory, the studies add up to the whole report [default: all].
     #[arg(long, value_name = "STUDY[,STUDY]")]
     only: Option<String>,
@@ -112,11 +112,11 @@ fn print_plan(options: &ReproduceOptions, presets: &PresetSource) -> Result<()> 
     );
     let estimates: Vec<Estimate> = estimate::estimate(&jobs, presets, &options.budget, options.workers)
         .context("measuring the jobs' pace")?;
-    println!("{:<34} {:>9} {:>12} {:>11}", "job", "steps", "steps/s", "est. CPU s");
+    println!("{:<38} {:>9} {:>12} {:>11}", "job", "steps", "steps/s", "est. CPU s");
     // The runner's order (longest budget first) decides the wall clock.
     for job in &jobs {
         let e = estimates.iter().find(|e| e.job.name == job.name).expect("every job was estimated");
-        println!("{:<34} {:>9} {:>12.0} {:>11.0}", job.name, job.steps, e.pace.train_steps_per_s, e.seconds);
+        println!("{:<38} {:>9} {:>12.0} {:>11.0}", job.name, job.steps, e.pace.train_steps_per_s, e.seconds);
     }
     let in_order: Vec<f64> = jobs
         .iter()

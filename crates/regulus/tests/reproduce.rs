@@ -2,9 +2,12 @@
 //! determinism across worker counts, reuse of trained runs, and studies that add up to one
 //! report.
 
-use regulus::study::reproduce::plan::{self, Budget, EnvBudget, PresetLoop, Study};
-use regulus::study::reproduce::{reproduce, ReproduceOptions, Reproduction};
+use regulus::agent::reinforce::Baseline;
+use regulus::study::reproduce::plan::{self, Budget, EnvBudget, GradientBudget, PresetLoop, Study};
+use regulus::study::reproduce::runner::job_config;
+use regulus::study::reproduce::{estimate, reproduce, ReproduceOptions, Reproduction};
 use regulus::study::verdict::Verdict;
+use regulus::train::run::AgentConfig;
 use std::path::{Path, PathBuf};
 
 fn presets(env: &str, agent: &str) -> Option<String> {
@@ -22,9 +25,13 @@ fn tiny() -> Budget {
         "furuta-swingup",
         "robot-nav",
     ];
+    let mut envs: Vec<EnvBudget> =
+        envs.iter().map(|e| EnvBudget::new(e, 300, Some(&[8, 8]), Some(16))).collect();
+    // A2C, REINFORCE and QAC have no batch size.
+    envs.push(EnvBudget::new("CartPole-v1", 300, Some(&[8, 8]), None).with_evaluations(3));
     Budget {
         name: "tiny".into(),
-        envs: envs.iter().map(|e| EnvBudget::new(e, 300, Some(&[8, 8]), Some(16))).collect(),
+        envs,
         seeds: 2,
         evaluations: 2,
         eval_episodes: 1,
@@ -32,6 +39,13 @@ fn tiny() -> Budget {
         dp_episodes: 20,
         success_episodes: 2,
         swingup_episodes: 2,
+        gradient: GradientBudget {
+            policy_steps: 1_000,
+            fit_episodes: 10,
+            fit_steps: 50,
+            batches: 4,
+            episodes_per_batch: 2,
+        },
     }
 }
 
@@ -79,13 +93,74 @@ fn every_study_that_trains_runs_every_seed() {
             assert!(names.contains(&format!("{name}.s{seed}").as_str()), "{name}.s{seed} missing");
         }
     }
-    // 12 balance pairs, 3 swing-ups, 9 comparison pairs, less the 3 pairs they share, 2 seeds.
-    assert_eq!(n, 2 * (12 + 3 + 9 - 3));
+    // 12 balance pairs, 3 swing-ups, 9 comparison pairs, less the 3 pairs they share, and the
+    // policy-gradient study's 5 learners, 2 seeds.
+    assert_eq!(n, 2 * (12 + 3 + 9 - 3 + 5));
     // --full uses five seeds.
-    assert_eq!(plan::jobs(&Budget::full(), &Study::ALL, 0, &no_preset).len(), 5 * 21);
+    assert_eq!(plan::jobs(&Budget::full(), &Study::ALL, 0, &no_preset).len(), 5 * 26);
     let only = plan::jobs(&tiny(), &[Study::Swingup], 0, &no_preset);
     assert_eq!(only.len(), 6, "the swing-ups alone: 3 envs × 2 seeds");
     assert!(plan::jobs(&tiny(), &[Study::DpVsDqn], 0, &no_preset).is_empty());
+}
+
+#[test]
+fn the_policy_gradient_study_trains_reinforce_without_its_baseline_as_a_variant() {
+    let jobs = plan::jobs(&tiny(), &[Study::PolicyGradients], 0, &|_: &str, _: &str| PresetLoop::default());
+    let mut names: Vec<&str> = jobs.iter().map(|j| j.name.as_str()).collect();
+    names.sort();
+    let mut want: Vec<String> = ["a2c", "ppo", "qac", "reinforce", "reinforce-nobaseline"]
+        .iter()
+        .flat_map(|l| (0..2).map(move |s| format!("CartPole-v1.{l}.s{s}")))
+        .collect();
+    want.sort();
+    assert_eq!(names, want.iter().map(String::as_str).collect::<Vec<_>>());
+    let variant = jobs.iter().find(|j| j.name == "CartPole-v1.reinforce-nobaseline.s1").unwrap();
+    assert_eq!((variant.agent.as_str(), variant.variant.as_deref()), ("reinforce", Some("nobaseline")));
+    assert!(
+        variant.overrides.contains(&"reinforce.baseline=\"none\"".to_string()),
+        "{:?}",
+        variant.overrides
+    );
+    assert!(variant.overrides.contains(&"seed=1".to_string()), "{:?}", variant.overrides);
+    let plain = jobs.iter().find(|j| j.name == "CartPole-v1.reinforce.s1").unwrap();
+    assert_eq!(plain.variant, None);
+    assert!(plain.overrides.iter().all(|o| !o.starts_with("reinforce.baseline")), "{:?}", plain.overrides);
+    // Both start from the reinforce preset, which has a baseline; the variant switches it off.
+    let baseline = |job: &plan::Job| match job_config(job, &presets).unwrap().agent {
+        AgentConfig::Reinforce(c) => c.baseline,
+        other => panic!("{} is not REINFORCE: {other:?}", job.name),
+    };
+    assert_eq!((baseline(plain), baseline(variant)), (Baseline::Value, Baseline::None));
+    // --quick: 100k steps, evaluated every 5 000; --full: the presets' steps.
+    let loops = regulus::study::reproduce::preset_loops(&presets);
+    for job in plan::jobs(&Budget::quick(), &[Study::PolicyGradients], 0, &loops) {
+        assert_eq!(job.steps, 100_000, "{}", job.name);
+        assert!(job.overrides.contains(&"loop.eval_every=5000".to_string()), "{:?}", job.overrides);
+    }
+    let full = plan::jobs(&Budget::full(), &[Study::PolicyGradients], 0, &loops);
+    assert_eq!(full.len(), 5 * 5);
+    let steps = |name: &str| full.iter().find(|j| j.name == name).unwrap().steps;
+    assert_eq!(
+        (steps("CartPole-v1.reinforce-nobaseline.s4"), steps("CartPole-v1.ppo.s4")),
+        (500_000, 100_000)
+    );
+    assert!(Budget::quick().shortens("CartPole-v1").is_some_and(|r| r.contains("100000 steps")));
+    // --full changes only how often CartPole-v1's runs are evaluated: every 10 000 steps.
+    assert_eq!(Budget::full().shortens("CartPole-v1"), None);
+    let plain = full.iter().find(|j| j.name == "CartPole-v1.reinforce.s0").unwrap();
+    assert!(plain.overrides.contains(&"loop.eval_every=10000".to_string()), "{:?}", plain.overrides);
+}
+
+#[test]
+fn the_plan_estimates_a_variant_as_its_own_kind_of_job() {
+    let jobs =
+        plan::jobs(&tiny(), &[Study::PolicyGradients], 0, &regulus::study::reproduce::preset_loops(&presets));
+    let estimates = estimate::estimate(&jobs, &presets, &tiny(), 2).expect("estimate");
+    assert_eq!(estimates.len(), jobs.len());
+    for job in &jobs {
+        let e = estimates.iter().find(|e| e.job.name == job.name).expect("every job estimated");
+        assert!(e.seconds > 0.0 && e.pace.train_steps_per_s > 0.0, "{}: {e:?}", job.name);
+    }
 }
 
 #[test]
@@ -108,8 +183,11 @@ fn the_first_seed_shifts_every_run() {
 fn study_names_parse_and_unknown_ones_are_named() {
     assert_eq!(Study::parse_list("swingup,roa,roa").unwrap(), vec![Study::Roa, Study::Swingup]);
     assert_eq!(Study::parse_list("dp-vs-dqn").unwrap(), vec![Study::DpVsDqn]);
+    assert_eq!(Study::parse_list("pg").unwrap(), vec![Study::PolicyGradients]);
+    assert_eq!(Study::parse_list("pg,roa").unwrap(), vec![Study::Roa, Study::PolicyGradients]);
+    assert_eq!(Study::ALL.last(), Some(&Study::PolicyGradients), "the report's last section");
     let err = Study::parse_list("roa,hybrid").unwrap_err();
-    assert!(err.contains("`hybrid`") && err.contains("comparison"), "{err}");
+    assert!(err.contains("`hybrid`") && err.contains("comparison") && err.contains("pg"), "{err}");
     assert!(Study::parse_list(",").is_err());
 }
 
@@ -128,6 +206,8 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "## 4. Dynamic programming",
         "## 5. DDPG",
         "**Who wins where.**",
+        "## 6. Policy gradients (slides)",
+        "### The variance of the gradient estimate for the six choices of Ψ",
     ] {
         assert!(report.contains(heading), "REPORT.md lacks {heading}");
     }
@@ -138,7 +218,22 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         assert!(report.contains(&fig.file), "REPORT.md does not show {}", fig.file);
         assert!(fig.panels.iter().all(|p| !p.curves.is_empty()), "{} has an empty panel", fig.file);
     }
-    assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3);
+    assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3 + 1);
+    // The policy-gradient study: five learners' curves, every Ψ per seed, both findings.
+    let pg_fig = ra.figures.iter().find(|f| f.file == "figures/pg_cartpole.png").expect("the pg figure");
+    let labels: Vec<&str> = pg_fig.panels[0].curves.iter().map(|c| c.label.as_str()).collect();
+    assert_eq!(labels.len(), 5, "{labels:?}");
+    assert!(labels[1].starts_with("REINFORCE, no baseline") && labels[4].starts_with("PPO"), "{labels:?}");
+    for curve in &pg_fig.panels[0].curves {
+        assert!(!curve.points.is_empty(), "{}: the seeds share no evaluation step", curve.label);
+    }
+    let variance = read(&a.join("data/pg_gradient_variance.csv"));
+    assert!(variance.starts_with("seed,psi,name,trace_cov,"), "{variance}");
+    assert_eq!(variance.lines().count(), 1 + 6 * 2, "6 Ψ × 2 seeds");
+    for id in ["pg-reward-to-go", "pg-baseline"] {
+        assert!(ra.findings.iter().any(|f| f.id == id), "no finding {id}");
+    }
+    assert!(ra.summary["policy_gradients"]["gradient"].as_array().is_some_and(|g| g.len() == 2));
     // Every curve of the seeds' studies is a mean over both seeds, with its band.
     let roa_fig = ra.figures.iter().find(|f| f.file == "figures/roa_furuta-balance.png").unwrap();
     for curve in &roa_fig.panels[0].curves[1..] {
@@ -174,6 +269,8 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "comparison_curves.csv",
         "dp_vs_dqn.csv",
         "mean_q_cartpole-balance_ddpg.csv",
+        "pg_cartpole_curves.csv",
+        "pg_gradient_variance.csv",
     ] {
         assert_eq!(read(&a.join("data").join(name)), read(&b.join("data").join(name)), "{name} differs");
     }
@@ -200,7 +297,7 @@ fn studies_run_one_at_a_time_add_up_to_one_report() {
     assert!(report.contains("## 4. Dynamic programming"));
     assert!(!report.contains("## 2. Learning stability"));
     assert!(
-        report.contains("Not run in this directory yet: roa, stability, swingup, comparison"),
+        report.contains("Not run in this directory yet: roa, stability, swingup, comparison, pg"),
         "{report}"
     );
     assert!(first.findings.iter().all(|f| f.id == "dp-vs-dqn"));

@@ -19,6 +19,13 @@ impl Curve {
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
         Self { label: label.into(), points, band: None }
     }
+
+    /// The mean of several seeds' curves at the x values all of them share, with the 95 %
+    /// band of that mean ([`super::seeds::mean_curve`]), labelled `label (n seeds)`.
+    pub fn banded(label: &str, curves: &[Vec<(f64, f64)>]) -> Self {
+        let m = super::seeds::mean_curve(curves);
+        Self { label: format!("{label} ({} seeds)", curves.len()), points: m.points, band: Some(m.band) }
+    }
 }
 
 /// One panel: curves sharing a y axis.

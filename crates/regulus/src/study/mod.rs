@@ -3,6 +3,7 @@
 
 pub mod dp_vs_dqn;
 pub mod figure;
+pub mod gradient_variance;
 pub mod logs;
 pub mod reproduce;
 pub mod seeds;

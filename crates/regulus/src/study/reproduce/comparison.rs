@@ -5,7 +5,6 @@
 use super::plan::{job_name, Budget, COMPARISON_AGENTS, COMPARISON_ENVS};
 use super::{cell_list, label};
 use crate::study::figure::{Curve, Figure, Panel};
-use crate::study::seeds::mean_curve;
 use crate::study::verdict::{welch_difference, Interval};
 use crate::study::{logs, StudyError};
 use crate::train::run::load_policy;
@@ -97,8 +96,7 @@ pub fn tables(runs: &[SeedRuns]) -> Vec<(String, String)> {
 }
 
 fn banded(r: &SeedRuns, curves: &[Vec<(f64, f64)>]) -> Curve {
-    let m = mean_curve(curves);
-    Curve { label: format!("{} ({} seeds)", r.agent, curves.len()), points: m.points, band: Some(m.band) }
+    Curve::banded(&r.agent, curves)
 }
 
 /// Per task: the evaluation return over training (and on the robot, the success rate), mean

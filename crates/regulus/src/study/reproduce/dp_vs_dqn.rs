@@ -6,7 +6,6 @@ use super::plan::Budget;
 use crate::mdp::graph::GraphMdp;
 use crate::study::dp_vs_dqn::{self as study, per_episode, DpVsDqn, DpVsDqnConfig};
 use crate::study::figure::{Curve, Figure};
-use crate::study::seeds::mean_curve;
 use crate::study::verdict::{Claim, Side};
 use crate::study::StudyError;
 use rayon::prelude::*;
@@ -48,11 +47,7 @@ pub fn tables(dp: &DpSeeds) -> Vec<(String, String)> {
 /// Figs. 9–10: the mean return per episode against the optimal one, and the mean error to V*,
 /// each with its 95 % band over seeds.
 pub fn figures(dp: &DpSeeds) -> Vec<Figure> {
-    let n = dp.runs.len();
-    let band = |curves: Vec<Vec<(f64, f64)>>| {
-        let m = mean_curve(&curves);
-        Curve { label: format!("DQN ({n} seeds)"), points: m.points, band: Some(m.band) }
-    };
+    let band = |curves: Vec<Vec<(f64, f64)>>| Curve::banded("DQN", &curves);
     let returns = band(dp.runs.iter().map(|r| per_episode(&r.episode_returns)).collect());
     let errors = band(dp.runs.iter().map(|r| per_episode(&r.mean_abs_errors)).collect());
     let optimal = dp.runs.first().map_or(0.0, |r| r.optimal_return);

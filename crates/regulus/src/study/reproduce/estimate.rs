@@ -117,12 +117,12 @@ fn estimate_here(jobs: &[Job], presets: &PresetSource, budget: &Budget) -> Resul
         .collect::<Result<Vec<_>, StudyError>>();
     let _ = std::fs::remove_dir_all(&scratch_root);
     let paces = paces?;
-    let eval_episodes = (budget.evaluations * budget.eval_episodes as u64) as f64;
     let mut out: Vec<Estimate> = jobs
         .iter()
         .map(|job| {
             let k = kinds.iter().position(|x| *x == kind(job)).expect("every job's kind was measured");
             let (pace, horizon) = paces[k];
+            let eval_episodes = (budget.evaluations_on(&job.env) * budget.eval_episodes as u64) as f64;
             let seconds =
                 job.steps as f64 / pace.train_steps_per_s + eval_episodes * horizon / pace.eval_steps_per_s;
             Estimate { job: job.clone(), pace, seconds }

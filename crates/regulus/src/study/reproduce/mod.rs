@@ -9,10 +9,12 @@
 //! DIR/reproduce.json     the scale, the seeds and the studies this directory holds
 //! DIR/data/*.csv         the data behind every figure and table
 //! DIR/figures/*.png      drawn by the caller from Reproduction::figures
-//! DIR/runs/<env>.<agent>.s<seed>/   the training runs (reused by --resume)
+//! DIR/runs/<env>.<agent>.s<seed>/   the training runs (reused by --resume; a variant of a
+//!                                   preset is <env>.<agent>-<variant>.s<seed>)
 //! ```
 //!
-//! One file per study (`roa`, `stability`, `swingup`, `dp_vs_dqn`, `comparison`) holds its
+//! One file per study (`roa`, `stability`, `swingup`, `dp_vs_dqn`, `comparison`,
+//! `policy_gradients`) holds its
 //! measurement, tables, figures, findings and report section; `plan` says what to train,
 //! `estimate` how long it takes, `runner` trains it.
 
@@ -21,6 +23,7 @@ pub mod dp_vs_dqn;
 pub mod estimate;
 pub mod finding;
 pub mod plan;
+pub mod policy_gradients;
 pub mod report;
 pub mod results;
 pub mod roa;
@@ -263,5 +266,7 @@ fn measure(
     let dp = if study(Study::DpVsDqn) { Some(dp_vs_dqn::run(budget, &seeds)?) } else { None };
     let comparison =
         if study(Study::Comparison) { Some(comparison::run(runs, budget, &seeds)?) } else { None };
-    Ok(Results { budget: budget.clone(), seeds, roa, stability, swingup, dp, comparison })
+    let pg =
+        if study(Study::PolicyGradients) { Some(policy_gradients::run(runs, budget, &seeds)?) } else { None };
+    Ok(Results { budget: budget.clone(), seeds, roa, stability, swingup, dp, comparison, pg })
 }

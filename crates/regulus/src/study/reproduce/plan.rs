@@ -1,6 +1,7 @@
 //! What `regulus reproduce` trains: the studies, one job per (env, agent, seed) that they
-//! read, each job's budget per scale, and the overrides that turn a preset of `configs/` into
-//! that budget.
+//! read (per (env, agent, variant, seed) where a study trains a [`Variant`] of a preset: a
+//! name suffix and overrides, such as REINFORCE without its baseline), each job's budget per
+//! scale, and the overrides that turn a preset of `configs/` into that budget.
 //!
 //! Every study that trains uses [`Budget::seeds`] seeds, `first_seed, first_seed + 1, …`, each
 //! its own run, so every finding is decided over seeds. `full` trains the presets as they are
@@ -24,6 +25,18 @@ pub const SWINGUP_ENVS: [&str; 3] = ["pendulum-swingup", "cartpole-swingup", "fu
 pub const COMPARISON_ENVS: [&str; 3] = ["robot-nav", "cartpole-balance", "pendulum-swingup"];
 /// The agents of the survey's comparison.
 pub const COMPARISON_AGENTS: [&str; 3] = ["ddpg", "ddpg-per", "td3"];
+/// The env of the policy-gradient study (the slides' CartPole).
+pub const PG_ENV: &str = "CartPole-v1";
+/// The slides' plain REINFORCE: the REINFORCE preset (which has a value baseline) without it.
+pub const NO_BASELINE: Variant = Variant { name: "nobaseline", overrides: &["reinforce.baseline=\"none\""] };
+/// The learners of the policy-gradient study on [`PG_ENV`], in the report's order.
+pub const PG_RUNS: [StudyRun; 5] = [
+    StudyRun::preset(PG_ENV, "reinforce"),
+    StudyRun::variant(PG_ENV, "reinforce", NO_BASELINE),
+    StudyRun::preset(PG_ENV, "qac"),
+    StudyRun::preset(PG_ENV, "a2c"),
+    StudyRun::preset(PG_ENV, "ppo"),
+];
 
 /// One study of a reproduction (`--only` names them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -39,12 +52,23 @@ pub enum Study {
     DpVsDqn,
     /// DDPG, DDPG-PER and TD3 on the same tasks (survey §5).
     Comparison,
+    /// The slides' policy gradients: REINFORCE with and without a baseline, the simple
+    /// actor-critic, A2C and PPO on CartPole-v1, and the variance of the gradient estimate for
+    /// the six choices of Ψ.
+    #[serde(rename = "pg")]
+    PolicyGradients,
 }
 
 impl Study {
     /// Every study, in the report's order.
-    pub const ALL: [Study; 5] =
-        [Study::Roa, Study::Stability, Study::Swingup, Study::DpVsDqn, Study::Comparison];
+    pub const ALL: [Study; 6] = [
+        Study::Roa,
+        Study::Stability,
+        Study::Swingup,
+        Study::DpVsDqn,
+        Study::Comparison,
+        Study::PolicyGradients,
+    ];
 
     /// The name `--only` takes.
     pub fn name(self) -> &'static str {
@@ -54,6 +78,7 @@ impl Study {
             Study::Swingup => "swingup",
             Study::DpVsDqn => "dp-vs-dqn",
             Study::Comparison => "comparison",
+            Study::PolicyGradients => "pg",
         }
     }
 
@@ -106,13 +131,48 @@ pub struct EnvBudget {
     pub hidden: Option<Vec<usize>>,
     /// Batch size.
     pub batch_size: Option<usize>,
+    /// Evaluations per run, where they differ from [`Budget::evaluations`].
+    pub evaluations: Option<u64>,
 }
 
 impl EnvBudget {
     /// A budget that changes the steps and the networks of `env`'s runs.
     pub fn new(env: &str, steps: u64, hidden: Option<&[usize]>, batch_size: Option<usize>) -> Self {
-        Self { env: env.into(), steps: Some(steps), hidden: hidden.map(<[usize]>::to_vec), batch_size }
+        Self {
+            env: env.into(),
+            steps: Some(steps),
+            hidden: hidden.map(<[usize]>::to_vec),
+            batch_size,
+            evaluations: None,
+        }
     }
+
+    /// A budget that trains `env`'s presets as they are, with `n` evaluations per run.
+    pub fn evaluations_only(env: &str, n: u64) -> Self {
+        Self { env: env.into(), steps: None, hidden: None, batch_size: None, evaluations: Some(n) }
+    }
+
+    /// The same budget with `n` evaluations per run.
+    pub fn with_evaluations(mut self, n: u64) -> Self {
+        self.evaluations = Some(n);
+        self
+    }
+}
+
+/// The size of the policy-gradient study's measurement of the gradient's variance (see
+/// [`crate::study::gradient_variance`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GradientBudget {
+    /// Env steps of REINFORCE that make each seed's partly trained policy.
+    pub policy_steps: u64,
+    /// Episodes of that policy for fitting Q̂ (a fifth of them held out).
+    pub fit_episodes: usize,
+    /// Adam steps of the Q̂ fit.
+    pub fit_steps: usize,
+    /// Batches B of the gradient estimate.
+    pub batches: usize,
+    /// Episodes M per batch.
+    pub episodes_per_batch: usize,
 }
 
 /// How big a reproduction is.
@@ -136,6 +196,8 @@ pub struct Budget {
     pub success_episodes: usize,
     /// Episodes from the task's random start per seed, for the swing-up's "held" rate and J.
     pub swingup_episodes: usize,
+    /// The policy-gradient study's measurement of the gradient's variance.
+    pub gradient: GradientBudget,
 }
 
 impl Budget {
@@ -143,8 +205,12 @@ impl Budget {
     /// budgets on the balance envs and the Furuta swing-up; 2×128 (batch 128) at the presets'
     /// steps for the pendulum and cart-pole swing-ups, which TD3 needs there to swing up and hold
     /// the pole (at 2×64 it swings but does not catch); the robot's presets as they are (2×64,
-    /// 100k steps: a run takes about 20 s). Findings about what training achieves that these budgets do not
-    /// show come out "inconclusive at quick scale" ([`Budget::shortens`]), not "disagrees".
+    /// 100k steps: a run takes about 20 s); the five CartPole-v1 learners of the policy-gradient
+    /// study at 100k steps with 20 evaluations (their presets: 500k, PPO's 100k), where every one
+    /// of them has learned or stalled on the presets' own curves (the rest of a 500k run stays
+    /// at 500), about 9 s of one core per seed for all five. Findings about what training
+    /// achieves that these budgets do not show come out "inconclusive at quick scale"
+    /// ([`Budget::shortens`]), not "disagrees".
     pub fn quick() -> Self {
         let small: &[usize] = &[64, 64];
         let wide: &[usize] = &[128, 128];
@@ -155,6 +221,8 @@ impl Budget {
             EnvBudget::new("pendulum-swingup", 50_000, Some(wide), Some(128)),
             EnvBudget::new("cartpole-swingup", 100_000, Some(wide), Some(128)),
             EnvBudget::new("furuta-swingup", 80_000, Some(small), Some(128)),
+            // The presets' networks (2×64 already); A2C, REINFORCE and QAC have no batch size.
+            EnvBudget::new(PG_ENV, 100_000, None, None).with_evaluations(20),
         ];
         Self {
             name: "quick".into(),
@@ -166,14 +234,17 @@ impl Budget {
             dp_episodes: 600,
             success_episodes: 50,
             swingup_episodes: 5,
+            gradient: GradientBudget::standard(100),
         }
     }
 
-    /// The presets as they are, five seeds.
+    /// The presets as they are, five seeds; CartPole-v1's runs are evaluated 50 times (every
+    /// 10 000 steps of its 500 000-step presets, as the presets themselves do), so that the
+    /// policy-gradient study's curves resolve the first 100 000 steps, where they learn.
     pub fn full() -> Self {
         Self {
             name: "full".into(),
-            envs: Vec::new(),
+            envs: vec![EnvBudget::evaluations_only(PG_ENV, 50)],
             seeds: 5,
             evaluations: 20,
             eval_episodes: 10,
@@ -181,12 +252,18 @@ impl Budget {
             dp_episodes: 600,
             success_episodes: 100,
             swingup_episodes: 10,
+            gradient: GradientBudget::standard(200),
         }
     }
 
     /// The budget of `env`'s runs, if it changes the preset's.
     pub fn env(&self, env: &str) -> Option<&EnvBudget> {
         self.envs.iter().find(|e| e.env == env)
+    }
+
+    /// Evaluations per run on `env`.
+    pub fn evaluations_on(&self, env: &str) -> u64 {
+        self.env(env).and_then(|b| b.evaluations).unwrap_or(self.evaluations)
     }
 
     /// Why this budget cannot refute a finding about what training achieves on `env`: it trains
@@ -203,6 +280,10 @@ impl Budget {
         if let Some(n) = b.batch_size {
             what.push(format!("batch {n}"));
         }
+        if what.is_empty() {
+            // Only the evaluations differ: the training is the preset's.
+            return None;
+        }
         Some(format!("--{} trains {env} with {} instead of its preset (--full)", self.name, what.join(", ")))
     }
 
@@ -212,15 +293,77 @@ impl Budget {
     }
 }
 
+impl GradientBudget {
+    /// The same policy (REINFORCE after 20 000 steps: returns of about 90–140 while it
+    /// samples) at every scale, Q̂ fitted to 200 episodes, `batches` batches of 8 episodes.
+    pub fn standard(batches: usize) -> Self {
+        Self { policy_steps: 20_000, fit_episodes: 200, fit_steps: 3_000, batches, episodes_per_batch: 8 }
+    }
+}
+
+/// A variant of an agent's preset that a study trains besides (or instead of) the preset: a
+/// name, appended to the agent's in the run's name, and the overrides that make it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Variant {
+    /// `nobaseline` makes `CartPole-v1.reinforce-nobaseline.s0`.
+    pub name: &'static str,
+    /// `KEY=VALUE` overrides applied after the budget's.
+    pub overrides: &'static [&'static str],
+}
+
+/// One (env, agent) a study trains: the agent's preset, or a variant of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct StudyRun {
+    /// Env id.
+    pub env: &'static str,
+    /// The agent, whose preset the run starts from.
+    pub agent: &'static str,
+    /// The variant of the preset, if any.
+    pub variant: Option<Variant>,
+}
+
+impl StudyRun {
+    /// The agent's preset on `env`.
+    pub const fn preset(env: &'static str, agent: &'static str) -> Self {
+        Self { env, agent, variant: None }
+    }
+
+    /// A variant of the agent's preset on `env`.
+    pub const fn variant(env: &'static str, agent: &'static str, variant: Variant) -> Self {
+        Self { env, agent, variant: Some(variant) }
+    }
+
+    /// The learner's part of a run name: `<agent>` or `<agent>-<variant>`.
+    pub fn learner(&self) -> String {
+        learner_name(self.agent, self.variant.map(|v| v.name))
+    }
+
+    /// The run directory of `seed`.
+    pub fn job_name(&self, seed: u64) -> String {
+        job_name(self.env, &self.learner(), seed)
+    }
+}
+
+/// `<agent>`, or `<agent>-<variant>` for a variant of its preset.
+pub fn learner_name(agent: &str, variant: Option<&str>) -> String {
+    match variant {
+        Some(v) => format!("{agent}-{v}"),
+        None => agent.to_string(),
+    }
+}
+
 /// One training run of the reproduction.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Job {
-    /// Run directory name under `runs/`: `<env>.<agent>.s<seed>`.
+    /// Run directory name under `runs/`: `<env>.<agent>.s<seed>`, or
+    /// `<env>.<agent>-<variant>.s<seed>`.
     pub name: String,
     /// Env id.
     pub env: String,
-    /// Agent.
+    /// Agent (whose preset the run starts from).
     pub agent: String,
+    /// The variant of the preset, if any (its overrides are in `overrides`).
+    pub variant: Option<String>,
     /// Seed.
     pub seed: u64,
     /// `KEY=VALUE` overrides applied to the preset.
@@ -240,9 +383,10 @@ pub struct PresetLoop {
     pub learning_starts: u64,
 }
 
-/// The name of a job's run directory.
-pub fn job_name(env: &str, agent: &str, seed: u64) -> String {
-    format!("{env}.{agent}.s{seed}")
+/// The name of a job's run directory; `learner` is the agent, or [`learner_name`] of a
+/// variant.
+pub fn job_name(env: &str, learner: &str, seed: u64) -> String {
+    format!("{env}.{learner}.s{seed}")
 }
 
 fn section(agent: &str) -> &str {
@@ -258,7 +402,7 @@ pub fn overrides(budget: &Budget, env: &str, agent: &str, seed: u64, preset: Pre
     let sec = section(agent);
     let changed = budget.env(env);
     let steps = changed.and_then(|b| b.steps).unwrap_or(preset.total_steps).max(1);
-    let eval_every = (steps / budget.evaluations.max(1)).max(1);
+    let eval_every = (steps / budget.evaluations_on(env).max(1)).max(1);
     let mut o = vec![
         format!("seed={seed}"),
         format!("loop.total_steps={steps}"),
@@ -288,23 +432,24 @@ pub fn overrides(budget: &Budget, env: &str, agent: &str, seed: u64, preset: Pre
     o
 }
 
-/// The (env, agent) pairs a study trains.
-pub fn study_runs(study: Study) -> Vec<(&'static str, &'static str)> {
+/// The (env, agent) pairs, and variants, a study trains.
+pub fn study_runs(study: Study) -> Vec<StudyRun> {
     let mut runs = Vec::new();
     match study {
         Study::Roa => {
             for env in BALANCE_ENVS {
-                runs.extend(BALANCE_AGENTS.iter().map(|a| (env, *a)));
+                runs.extend(BALANCE_AGENTS.iter().map(|a| StudyRun::preset(env, a)));
             }
         }
-        Study::Stability => runs.extend(STABILITY_RUNS),
-        Study::Swingup => runs.extend(SWINGUP_ENVS.iter().map(|e| (*e, "td3"))),
+        Study::Stability => runs.extend(STABILITY_RUNS.iter().map(|(e, a)| StudyRun::preset(e, a))),
+        Study::Swingup => runs.extend(SWINGUP_ENVS.iter().map(|e| StudyRun::preset(e, "td3"))),
         Study::DpVsDqn => {}
         Study::Comparison => {
             for env in COMPARISON_ENVS {
-                runs.extend(COMPARISON_AGENTS.iter().map(|a| (env, *a)));
+                runs.extend(COMPARISON_AGENTS.iter().map(|a| StudyRun::preset(env, a)));
             }
         }
+        Study::PolicyGradients => runs.extend(PG_RUNS),
     }
     runs
 }
@@ -319,9 +464,10 @@ pub fn jobs(
 ) -> Vec<Job> {
     let mut jobs: Vec<Job> = Vec::new();
     for &study in studies {
-        for (env, agent) in study_runs(study) {
+        for run in study_runs(study) {
+            let (env, agent) = (run.env, run.agent);
             for seed in budget.seed_range(first_seed) {
-                let name = job_name(env, agent, seed);
+                let name = run.job_name(seed);
                 if let Some(job) = jobs.iter_mut().find(|j| j.name == name) {
                     if !job.studies.contains(&study) {
                         job.studies.push(study);
@@ -330,12 +476,18 @@ pub fn jobs(
                 }
                 let p = preset(env, agent);
                 let steps = budget.env(env).and_then(|b| b.steps).unwrap_or(p.total_steps);
+                let mut overrides = overrides(budget, env, agent, seed, p);
+                let variant = run.variant.map(|v| {
+                    overrides.extend(v.overrides.iter().map(|o| o.to_string()));
+                    v.name.to_string()
+                });
                 jobs.push(Job {
                     name,
                     env: env.into(),
                     agent: agent.into(),
+                    variant,
                     seed,
-                    overrides: overrides(budget, env, agent, seed, p),
+                    overrides,
                     studies: vec![study],
                     steps,
                 });

@@ -4,7 +4,7 @@
 use super::finding::Finding;
 use super::plan::{Study, BALANCE_AGENTS};
 use super::results::Results;
-use super::{comparison, dp_vs_dqn, label, roa, stability, swingup};
+use super::{comparison, dp_vs_dqn, label, policy_gradients, roa, stability, swingup};
 use crate::study::verdict::Verdict;
 use std::fmt::Write as _;
 
@@ -42,7 +42,8 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
             });
             let steps = e.steps.map_or("preset steps".to_string(), |n| format!("{n} steps"));
             let batch = e.batch_size.map_or(String::new(), |n| format!(", batch {n}"));
-            format!("{} {steps}, {nets}{batch}", e.env)
+            let evals = e.evaluations.map_or(String::new(), |n| format!(", {n} evaluations"));
+            format!("{} {steps}, {nets}{batch}{evals}", e.env)
         })
         .collect();
     let seeds = results.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ");
@@ -104,10 +105,14 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
     if let Some(c) = &results.comparison {
         comparison::section(&mut s, c, b);
     }
+    if let Some(pg) = &results.pg {
+        policy_gradients::section(&mut s, pg, b, findings);
+    }
     let _ = writeln!(
         s,
         "## Reproducing\n\n`regulus reproduce --{} --seed {} --out DIR` trains every run above ({} on the balance envs, \
-         TD3 on the swing-ups, the comparison's agents, each over the seeds) and writes this report; `--only \
+         TD3 on the swing-ups, the comparison's agents, the policy-gradient study's CartPole-v1 learners, each over the \
+         seeds) and writes this report; `--only \
          STUDY[,STUDY]` runs a subset, `--resume` reuses the runs in DIR, and `--plan` prints the jobs and their \
          estimated time without running them.\n",
         b.name,

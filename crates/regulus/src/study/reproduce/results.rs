@@ -5,6 +5,7 @@ use super::comparison::{self, SeedRuns};
 use super::dp_vs_dqn::{self, DpSeeds};
 use super::finding::Finding;
 use super::plan::{Budget, Study};
+use super::policy_gradients::{self, PolicyGradients};
 use super::roa::{self, RegionOfAttraction, FAR_DEG, NEAR_DEG};
 use super::stability::{self, QTraces};
 use super::swingup::{self, SwingUps};
@@ -30,6 +31,8 @@ pub struct Results {
     pub dp: Option<DpSeeds>,
     /// The comparison over seeds.
     pub comparison: Option<Vec<SeedRuns>>,
+    /// The policy-gradient study.
+    pub pg: Option<PolicyGradients>,
 }
 
 impl Results {
@@ -41,6 +44,7 @@ impl Results {
             (Study::Swingup, self.swingup.is_some()),
             (Study::DpVsDqn, self.dp.is_some()),
             (Study::Comparison, self.comparison.is_some()),
+            (Study::PolicyGradients, self.pg.is_some()),
         ];
         present.iter().filter(|p| p.1).map(|p| p.0).collect()
     }
@@ -53,6 +57,7 @@ impl Results {
         t.extend(self.swingup.as_deref().map(swingup::tables).unwrap_or_default());
         t.extend(self.dp.as_ref().map(dp_vs_dqn::tables).unwrap_or_default());
         t.extend(self.comparison.as_deref().map(comparison::tables).unwrap_or_default());
+        t.extend(self.pg.as_ref().map(policy_gradients::tables).unwrap_or_default());
         t
     }
 
@@ -64,6 +69,7 @@ impl Results {
         f.extend(self.swingup.as_deref().map(swingup::figures).unwrap_or_default());
         f.extend(self.dp.as_ref().map(dp_vs_dqn::figures).unwrap_or_default());
         f.extend(self.comparison.as_deref().map(comparison::figures).unwrap_or_default());
+        f.extend(self.pg.as_ref().map(policy_gradients::figures).unwrap_or_default());
         f
     }
 
@@ -75,6 +81,7 @@ impl Results {
         f.extend(self.stability.as_deref().map(|s| stability::findings(s, b)).unwrap_or_default());
         f.extend(self.swingup.as_deref().map(|s| swingup::findings(s, b)).unwrap_or_default());
         f.extend(self.dp.as_ref().map(dp_vs_dqn::findings).unwrap_or_default());
+        f.extend(self.pg.as_ref().map(policy_gradients::findings).unwrap_or_default());
         f
     }
 
@@ -120,6 +127,18 @@ impl Results {
                 })
                 .collect()
         });
+        let pg = self.pg.as_ref().map(|pg| {
+            let learners: Vec<_> = pg
+                .learners
+                .iter()
+                .map(|l| {
+                    let (m, sd) = seeds::mean_sd(&l.finals);
+                    json!({ "learner": l.learner, "seeds": l.seeds, "steps": l.steps, "final_return_mean": m,
+                            "final_return_sd": sd, "finals": l.finals })
+                })
+                .collect();
+            json!({ "learners": learners, "gradient_budget": pg.budget, "gradient": pg.gradient })
+        });
         let dp = self.dp.as_ref().map(|dp| {
             json!({ "seeds": dp.seeds, "optimal_return": dp.runs.first().map(|r| r.optimal_return),
                     "greedy_returns": dp.runs.iter().map(|r| r.greedy_return).collect::<Vec<_>>(),
@@ -136,6 +155,7 @@ impl Results {
             "swingup": swingup,
             "dp_vs_dqn": dp,
             "comparison": comparison,
+            "policy_gradients": pg,
         })
     }
 }

@@ -176,11 +176,7 @@ pub fn figures(roa: &[RegionOfAttraction]) -> Vec<Figure> {
         .map(|r| {
             let mut curves =
                 vec![Curve::new("LQR", r.angles_deg.iter().copied().zip(r.lqr.iter().copied()).collect())];
-            for a in &r.agents {
-                let m = mean_curve(&r.curves(a));
-                let label = format!("{} ({} seeds)", a.agent, a.seeds.len());
-                curves.push(Curve { label, points: m.points, band: Some(m.band) });
-            }
+            curves.extend(r.agents.iter().map(|a| Curve::banded(&a.agent, &r.curves(a))));
             Figure {
                 file: format!("figures/roa_{}.png", r.env),
                 title: format!(

@@ -6,7 +6,6 @@ use super::finding::Finding;
 use super::plan::{job_name, Budget, STABILITY_RUNS};
 use super::{cell_list, label};
 use crate::study::figure::{Curve, Figure, Panel};
-use crate::study::seeds::mean_curve;
 use crate::study::verdict::{Claim, Side};
 use crate::study::{logs, StudyError};
 use crate::train::run::read_config;
@@ -109,9 +108,7 @@ pub fn tables(traces: &[QTraces]) -> Vec<(String, String)> {
 }
 
 fn banded(label: String, curves: Vec<Vec<(f64, f64)>>) -> Curve {
-    let n = curves.len();
-    let m = mean_curve(&curves);
-    Curve { label: format!("{label} ({n} seeds)"), points: m.points, band: Some(m.band) }
+    Curve::banded(&label, &curves)
 }
 
 /// The bound drawn across every episode of the traces it is compared with.
