@@ -1,7 +1,7 @@
 //! Steady-state Kalman gains (the LQR's dual, python-control's `lqe`/`dlqe`, MATLAB's `lqe`,
 //! `dlqe` and `kalman`) and the time-varying discrete Kalman filter.
 //!
-//! For x[k+1] = A x[k] + B u[k] + G w[k], y[k] = C x[k] + v[k], with w ~ N(0, Qn) and
+//! For `x[k+1] = A x[k] + B u[k] + G w[k]`, `y[k] = C x[k] + v[k]`, with w ~ N(0, Qn) and
 //! v ~ N(0, Rn) white and independent:
 //!
 //! ```text

@@ -134,7 +134,7 @@ impl Arena {
         })
     }
 
-    /// Loads a named map (one of [`NAMED_MAPS`]).
+    /// Loads a named map (one of [`super::NAMED_MAPS`]).
     pub fn named(name: &str) -> Result<Self, ArenaError> {
         Arena::new(&named_map_spec(name)?)
     }
