@@ -2,7 +2,7 @@
 # Acceptance runs of the policy-gradient family beside PPO, through the CLI, each with its
 # preset in configs/:
 #   a2c        CartPole-v1   500 000 steps, the zoo's hyperparameters     target 500
-#   a2c        Pendulum-v1   1 000 000 steps, the zoo's without gSDE      target ≥ −250
+#   a2c        Pendulum-v1   1 000 000 steps, the zoo's (gSDE included)   target ≥ −250
 #   reinforce  CartPole-v1   500 000 steps, value baseline                target ≥ 475
 #   reinforce  CartPole-v1   the same without the baseline                recorded
 #                            (--set reinforce.baseline="none")

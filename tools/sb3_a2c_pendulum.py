@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Stable-Baselines3's A2C on Pendulum-v1 with the rl-baselines3-zoo hyperparameters, with or
-without gSDE: what regulus's preset configs/Pendulum-v1.a2c.toml (no gSDE) is measured against.
+without gSDE: what regulus's preset configs/Pendulum-v1.a2c.toml (with gSDE, as the zoo's;
+`--set a2c.use_sde=false` without) is measured against.
 
     python tools/sb3_a2c_pendulum.py SEED [sde|nosde] [STEPS]     (defaults: nosde, 1000000)
 

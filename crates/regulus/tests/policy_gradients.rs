@@ -73,11 +73,19 @@ fn resume_is_bit_exact_for_discrete_and_continuous_actions() {
     assert_interrupted_run_resumes_exactly("a2c-cartpole", &cartpole, 1300);
     let pendulum = "[a2c]\nn_envs = 2\nn_steps = 8\nhidden = [8]\nnormalize_observations = true\n\
                     normalize_rewards = true\nlearning_rate_schedule = \"linear\"\n";
-    assert_interrupted_run_resumes_exactly(
+    let plain = assert_interrupted_run_resumes_exactly(
         "a2c-pendulum",
         &a2c_resume_config("Pendulum-v1", pendulum, 2400),
         1300,
     );
+    // With gSDE the generator also draws the exploration matrices, at the first action of every
+    // rollout (the matrices themselves through a save mid-rollout: sde.rs).
+    let sde = assert_interrupted_run_resumes_exactly(
+        "a2c-pendulum-gsde",
+        &a2c_resume_config("Pendulum-v1", &format!("{pendulum}use_sde = true\nlog_std_init = -2.0\n"), 2400),
+        1300,
+    );
+    assert_ne!(plain, sde, "use_sde changes the run");
 }
 
 #[test]

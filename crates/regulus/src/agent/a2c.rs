@@ -18,6 +18,11 @@
 //! A truncated episode is bootstrapped with γ V_w of its final observation; a terminated one
 //! is not (the loop's rule). The learning rate may decay linearly to 0 over the run (the
 //! zoo's `lin_7e-4`): `lr · (1 − steps / total_steps)`, with the steps after this rollout.
+//!
+//! With `use_sde`, a continuous policy explores by gSDE (SB3's `use_sde=True`,
+//! `sde_sample_freq = -1`): `a = μ(s) + z(s) · E` with the actor's last hidden features z(s)
+//! and one exploration matrix E per env copy, drawn anew for every rollout, and step 3 learns
+//! from the state-dependent Gaussian it implies ([`crate::nn::sde_variance`]).
 
 use super::config_checks::{actor_critic_loss, network_and_discount, rollout_shape};
 use super::persist::{self, Slot};
@@ -87,6 +92,19 @@ pub struct A2cConfig {
     pub log_std_init: f64,
     /// Orthogonal initialization, as SB3's `ortho_init` (default true).
     pub ortho_init: bool,
+    /// Generalized state-dependent exploration (gSDE; SB3's `use_sde`, redrawn once per
+    /// rollout), for an action box: the noise is `z(s) · E`, the actor's last hidden features
+    /// times a matrix per env copy drawn from `N(0, σ²)` at the start of every rollout, and
+    /// `log_std_init` starts every entry of the learned `features × action_dim` log σ matrix
+    /// (default false: a state-independent Gaussian).
+    #[serde(skip_serializing_if = "is_false")]
+    pub use_sde: bool,
+}
+
+/// Leaves a setting at its default out of a written config (runs from before it stay as they
+/// were written).
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 impl Default for A2cConfig {
@@ -110,6 +128,7 @@ impl Default for A2cConfig {
             normalize_rewards: false,
             log_std_init: 0.0,
             ortho_init: true,
+            use_sde: false,
         }
     }
 }
@@ -200,12 +219,21 @@ impl A2c {
         if obs_dim == 0 {
             return Err("A2C needs at least one observation value".into());
         }
+        if config.use_sde && !matches!(space, Space::Box { .. }) {
+            return Err(format!(
+                "a2c.use_sde = true explores by perturbing a Gaussian policy, which needs an action box; \
+                 the env has {} actions: set a2c.use_sde = false (discrete actions sample the categorical policy)",
+                space.describe()
+            )
+            .into());
+        }
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let spec = NetsSpec {
             hidden: &config.hidden,
             activation: config.activation,
             ortho_init: config.ortho_init,
             log_std_init: config.log_std_init,
+            state_dependent_noise: config.use_sde,
             normalize_observations: config.normalize_observations,
             critic: true,
             reward_scaling: config.normalize_rewards.then_some((config.n_envs, config.gamma)),
@@ -257,9 +285,16 @@ impl A2c {
         self.nets.critic.as_ref().expect("A2C builds a critic")
     }
 
-    /// The state-independent log σ (empty for discrete actions).
+    /// log σ: one per action coordinate, gSDE's `features × action_dim` matrix (row-major),
+    /// or empty for discrete actions.
     pub fn log_std(&self) -> &[f32] {
         self.nets.head.log_std()
+    }
+
+    /// gSDE's exploration matrices, one `features × action_dim` matrix per env copy (zeros
+    /// before the first action); `None` without `use_sde`.
+    pub fn exploration_matrices(&self) -> Option<&[f32]> {
+        self.nets.exploration_matrices()
     }
 
     /// The observation statistics, when observations are normalized.
@@ -346,6 +381,7 @@ impl A2c {
 
         self.steps_seen += m as u64;
         self.rollout.clear();
+        nets.end_rollout();
         stats
     }
 

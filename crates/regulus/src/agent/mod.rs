@@ -8,6 +8,7 @@ mod config_checks;
 mod critic;
 pub mod ddpg;
 pub mod dqn;
+mod gsde;
 mod persist;
 pub mod policy_value;
 pub mod ppo;

@@ -6,6 +6,10 @@
 //! - a `Box` action space gets a **diagonal Gaussian** `N(μ(o), diag σ²)` with a
 //!   state-independent log σ, living in [−1, 1] units; the env receives the sample clipped to
 //!   [−1, 1] and mapped onto the box (SB3's clipping, in normalized units);
+//! - with gSDE (`use_sde`), a `Box` space gets a **state-dependent Gaussian** instead
+//!   (SB3's `StateDependentNoiseDistribution`, [`crate::nn::sde_variance`]): the same mean, a
+//!   log σ matrix over the actor's last hidden features, and exploration noise `z(s) · E` with
+//!   one matrix `E` per env copy, redrawn once per rollout (`agent/gsde.rs`);
 //! - a `Discrete { n }` space gets a **categorical** `softmax(z(o))` over the n actions; the
 //!   stored action is the index as f32.
 //!
@@ -13,12 +17,14 @@
 //! the most probable action.
 
 use super::actor_critic::ActionBox;
+use super::gsde::{ExplorationBits, ExplorationMatrices};
 use super::AgentError;
 use crate::env::{EnvError, RunningMeanStd, Space};
 use crate::nn::{
     categorical_backward, categorical_entropy, categorical_log_prob, categorical_log_probs,
     categorical_sample, diag_gaussian_entropy, diag_gaussian_log_prob, diag_gaussian_log_prob_backward,
-    diag_gaussian_sample, orthogonal_init, Activation, Cache, Mlp, MlpSpec,
+    diag_gaussian_sample, orthogonal_init, sde_entropy, sde_log_prob, sde_log_prob_backward, sde_sample,
+    sde_variance, sde_variance_backward, Activation, Cache, Mlp, MlpSpec,
 };
 use crate::policy::{check_observation, Policy};
 use rand_pcg::Pcg64Mcg;
@@ -32,6 +38,16 @@ pub enum ActionHead {
         /// The env's action box.
         bounds: ActionBox,
         /// log σ of every action coordinate.
+        log_std: Vec<f32>,
+    },
+    /// gSDE's Gaussian in [−1, 1] units, whose variance depends on the state through the
+    /// actor's last hidden features z(s): `σ_k(s)² = Σ_j z_j(s)² exp(log_std_jk)²`.
+    StateDependent {
+        /// The env's action box.
+        bounds: ActionBox,
+        /// The number of features (the width of the actor's last hidden layer).
+        features: usize,
+        /// The log σ matrix, `features × action_dim`, row-major.
         log_std: Vec<f32>,
     },
     /// A categorical distribution over `n` discrete actions (the actor outputs logits).
@@ -58,10 +74,27 @@ impl ActionHead {
         }
     }
 
+    /// gSDE's head for an action box, over `features` features, every entry of its log σ
+    /// matrix at `log_std_init`.
+    pub fn state_dependent(space: &Space, log_std_init: f64, features: usize) -> Result<Self, AgentError> {
+        match space {
+            Space::Box { low, high } => {
+                let bounds = ActionBox::new(low, high)?;
+                let log_std = vec![log_std_init as f32; features * bounds.dim()];
+                Ok(Self::StateDependent { bounds, features, log_std })
+            }
+            other => Err(format!(
+                "gSDE perturbs a Gaussian policy and needs an action box; the env has {}",
+                other.describe()
+            )
+            .into()),
+        }
+    }
+
     /// Width of the actor's output row (the mean, or the logits).
     pub fn output_dim(&self) -> usize {
         match self {
-            Self::Gaussian { bounds, .. } => bounds.dim(),
+            Self::Gaussian { bounds, .. } | Self::StateDependent { bounds, .. } => bounds.dim(),
             Self::Categorical { n } => *n,
         }
     }
@@ -69,7 +102,7 @@ impl ActionHead {
     /// Values per stored action (the action vector, or one index).
     pub fn action_dim(&self) -> usize {
         match self {
-            Self::Gaussian { bounds, .. } => bounds.dim(),
+            Self::Gaussian { bounds, .. } | Self::StateDependent { bounds, .. } => bounds.dim(),
             Self::Categorical { .. } => 1,
         }
     }
@@ -77,15 +110,16 @@ impl ActionHead {
     /// The number of discrete actions, for a categorical head.
     pub fn discrete_actions(&self) -> Option<usize> {
         match self {
-            Self::Gaussian { .. } => None,
+            Self::Gaussian { .. } | Self::StateDependent { .. } => None,
             Self::Categorical { n } => Some(*n),
         }
     }
 
-    /// log σ (empty for a categorical head).
+    /// log σ: a vector, gSDE's matrix (`features × action_dim`), or empty for a categorical
+    /// head.
     pub fn log_std(&self) -> &[f32] {
         match self {
-            Self::Gaussian { log_std, .. } => log_std,
+            Self::Gaussian { log_std, .. } | Self::StateDependent { log_std, .. } => log_std,
             Self::Categorical { .. } => &[],
         }
     }
@@ -93,7 +127,7 @@ impl ActionHead {
     /// log σ, writable (empty for a categorical head).
     pub fn log_std_mut(&mut self) -> &mut [f32] {
         match self {
-            Self::Gaussian { log_std, .. } => log_std,
+            Self::Gaussian { log_std, .. } | Self::StateDependent { log_std, .. } => log_std,
             Self::Categorical { .. } => &mut [],
         }
     }
@@ -102,7 +136,7 @@ impl ActionHead {
     /// [−1, 1] and scaled onto the box; a categorical index as it is.
     pub fn to_env_actions(&self, actions: &[f32], out: &mut [f64]) {
         match self {
-            Self::Gaussian { bounds, .. } => {
+            Self::Gaussian { bounds, .. } | Self::StateDependent { bounds, .. } => {
                 let d = bounds.dim();
                 for (a, o) in actions.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
                     for i in 0..d {
@@ -119,31 +153,44 @@ impl ActionHead {
     }
 }
 
-/// Scratch rows of a categorical head (log-probabilities of every action, sampled indices),
-/// sized for the largest batch once.
+/// Scratch rows of a categorical head (log-probabilities of every action, sampled indices) or
+/// of gSDE's (the variances σ(s)² + ε and their gradients), sized for the largest batch once.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct HeadScratch {
     log_probs: Vec<f32>,
     indices: Vec<usize>,
     entropies: Vec<f32>,
+    variances: Vec<f32>,
+    grad_variances: Vec<f32>,
 }
 
 impl HeadScratch {
     fn new(head: &ActionHead, rows: usize) -> Self {
         match head {
             ActionHead::Gaussian { .. } => Self::default(),
-            ActionHead::Categorical { n } => {
-                Self { log_probs: vec![0.0; rows * n], indices: vec![0; rows], entropies: vec![0.0; rows] }
-            }
+            ActionHead::StateDependent { bounds, .. } => Self {
+                entropies: vec![0.0; rows],
+                variances: vec![0.0; rows * bounds.dim()],
+                grad_variances: vec![0.0; rows * bounds.dim()],
+                ..Self::default()
+            },
+            ActionHead::Categorical { n } => Self {
+                log_probs: vec![0.0; rows * n],
+                indices: vec![0; rows],
+                entropies: vec![0.0; rows],
+                ..Self::default()
+            },
         }
     }
 
     fn ensure(&mut self, head: &ActionHead, rows: usize) {
-        if let ActionHead::Categorical { n } = head {
-            if self.indices.len() < rows {
-                *self = Self::new(head, rows);
+        match head {
+            ActionHead::Gaussian { .. } => {}
+            ActionHead::StateDependent { .. } | ActionHead::Categorical { .. } => {
+                if self.entropies.len() < rows {
+                    *self = Self::new(head, rows);
+                }
             }
-            debug_assert!(self.log_probs.len() >= rows * n);
         }
     }
 }
@@ -157,8 +204,11 @@ pub(crate) struct NetsSpec<'a> {
     pub activation: Activation,
     /// SB3's orthogonal initialization (gains √2, 0.01 for the actor's output, 1 for the value).
     pub ortho_init: bool,
-    /// The Gaussian's initial log σ.
+    /// The Gaussian's initial log σ (every entry of gSDE's matrix).
     pub log_std_init: f64,
+    /// gSDE's state-dependent Gaussian instead of the plain one, for an action box, with one
+    /// exploration matrix per acting row (`max_rows`, the env copies).
+    pub state_dependent_noise: bool,
     /// Whether observations are normalized by running statistics.
     pub normalize_observations: bool,
     /// Whether a critic V(o) is built.
@@ -181,6 +231,11 @@ pub(crate) struct PolicyValue {
     pub obs_rms: Option<RunningMeanStd>,
     /// Reward scaling, when rewards are normalized.
     pub reward_scaler: Option<RewardScaler>,
+    /// gSDE's exploration matrices, for a state-dependent head.
+    exploration: Option<ExplorationMatrices>,
+    /// The actor's activations when acting with a state-dependent head, whose noise reads the
+    /// last hidden layer.
+    act_cache: Option<Cache>,
     obs_dim: usize,
     act_out: Vec<f32>,
     scratch: HeadScratch,
@@ -196,7 +251,12 @@ impl PolicyValue {
         max_rows: usize,
         rng: &mut Pcg64Mcg,
     ) -> Result<Self, AgentError> {
-        let head = ActionHead::for_space(action_space, spec.log_std_init)?;
+        let features = spec.hidden.last().copied().unwrap_or(obs_dim);
+        let head = if spec.state_dependent_noise {
+            ActionHead::state_dependent(action_space, spec.log_std_init, features)?
+        } else {
+            ActionHead::for_space(action_space, spec.log_std_init)?
+        };
         let mlp = |output| MlpSpec {
             input: obs_dim,
             hidden: spec.hidden.to_vec(),
@@ -214,7 +274,10 @@ impl PolicyValue {
             }
         }
         let rows = max_rows.max(1);
+        let state_dependent = matches!(head, ActionHead::StateDependent { .. });
         Ok(Self {
+            exploration: state_dependent.then(|| ExplorationMatrices::new(rows, features, head.action_dim())),
+            act_cache: state_dependent.then(|| Cache::new(actor.spec(), rows)),
             act_out: vec![0.0; rows * head.output_dim()],
             scratch: HeadScratch::new(&head, rows),
             obs_rms: spec.normalize_observations.then(|| RunningMeanStd::new(obs_dim)),
@@ -244,6 +307,8 @@ impl PolicyValue {
 
     /// For network inputs `obs` (`rows × obs_dim`) draws actions from π (unclipped), their
     /// log-probabilities, and — unless `values` is empty — V(o) (0 without a critic).
+    ///
+    /// With gSDE, row `i` is env copy `i`, and the rows must be all the copies.
     pub fn act(
         &mut self,
         obs: &[f32],
@@ -254,6 +319,21 @@ impl PolicyValue {
     ) {
         let rows = obs.len() / self.obs_dim;
         self.scratch.ensure(&self.head, rows);
+        if let ActionHead::StateDependent { log_std, .. } = &self.head {
+            let (exploration, cache) = (
+                self.exploration.as_mut().expect("a state-dependent head has exploration matrices"),
+                self.act_cache.as_mut().expect("a state-dependent head has an acting cache"),
+            );
+            assert_eq!(rows, exploration.copies(), "PolicyValue::act: gSDE acts for every env copy at once");
+            self.actor.forward(obs, rows, cache);
+            let (mean, latent) = (cache.output(), cache.last_hidden());
+            sde_sample(mean, latent, exploration.for_acting(log_std, rng), mean.len() / rows, actions);
+            let variances = &mut self.scratch.variances[..mean.len()];
+            sde_variance(latent, log_std, mean.len() / rows, variances);
+            sde_log_prob(mean, variances, actions, log_probs);
+            self.values_into(obs, rows, values);
+            return;
+        }
         if self.act_out.len() < rows * self.head.output_dim() {
             self.act_out.resize(rows * self.head.output_dim(), 0.0);
         }
@@ -264,6 +344,7 @@ impl PolicyValue {
                 diag_gaussian_sample(out, log_std, rng, actions);
                 diag_gaussian_log_prob(out, log_std, actions, log_probs);
             }
+            ActionHead::StateDependent { .. } => unreachable!("acted above"),
             ActionHead::Categorical { n } => {
                 let lp = &mut self.scratch.log_probs[..rows * n];
                 categorical_log_probs(out, *n, lp);
@@ -275,11 +356,30 @@ impl PolicyValue {
                 }
             }
         }
+        self.values_into(obs, rows, values);
+    }
+
+    /// V(o) of the acting rows into `values`, unless it is empty (0 without a critic).
+    fn values_into(&self, obs: &[f32], rows: usize, values: &mut [f32]) {
         match (&self.critic, values.is_empty()) {
             (Some(critic), false) => critic.predict(obs, rows, values),
             (None, false) => values.fill(0.0),
             (_, true) => {}
         }
+    }
+
+    /// The rollout has been learned from: gSDE draws new exploration matrices at the next
+    /// rollout's first action, from log σ as the update left it. Nothing for other heads.
+    pub fn end_rollout(&mut self) {
+        if let Some(e) = self.exploration.as_mut() {
+            e.end_rollout();
+        }
+    }
+
+    /// gSDE's exploration matrices (`copies × features × action_dim`; zeros before the first
+    /// action), for a state-dependent head.
+    pub fn exploration_matrices(&self) -> Option<&[f32]> {
+        self.exploration.as_ref().map(ExplorationMatrices::matrices)
     }
 
     /// The rewards to learn from (see [`crate::agent::OnPolicyAgent::learning_rewards`]).
@@ -318,12 +418,14 @@ impl PolicyValue {
         }
     }
 
-    /// The head's saved state (log σ and the observation statistics, as bits).
+    /// The head's saved state (log σ, gSDE's exploration matrices, the observation and
+    /// reward statistics, as bits).
     pub fn head_state(&self) -> HeadState {
         HeadState {
             log_std: self.head.log_std().iter().map(|x| x.to_bits()).collect(),
             obs_rms: self.obs_rms.as_ref().map(RunningMeanStd::to_bits),
             reward_scaler: self.reward_scaler.as_ref().map(RewardScaler::to_bits),
+            exploration: self.exploration.as_ref().map(ExplorationMatrices::to_bits),
         }
     }
 
@@ -346,6 +448,15 @@ impl PolicyValue {
                 "the saved observation statistics do not match normalize_observations / the observation width of the config"
                     .into(),
             ));
+        }
+        match (self.exploration.as_mut(), &state.exploration) {
+            (Some(e), Some(bits)) => e.restore(bits)?,
+            (None, None) => {}
+            _ => {
+                return Err(AgentError::Load(
+                    "the saved gSDE exploration matrices do not match use_sde of the config".into(),
+                ))
+            }
         }
         for (s, &b) in self.head.log_std_mut().iter_mut().zip(&state.log_std) {
             *s = f32::from_bits(b);
@@ -441,10 +552,14 @@ pub(crate) struct HeadState {
     pub obs_rms: Option<(Vec<u64>, Vec<u64>, u64)>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reward_scaler: Option<RewardScalerBits>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exploration: Option<ExplorationBits>,
 }
 
-/// The log-probabilities of a batch of stored actions under the actor's output `out`, and the
-/// backward pass of a loss built from them and the entropy, for one update's minibatch.
+/// The log-probabilities of a batch of stored actions under the actor's output `out` (and,
+/// for gSDE, its last hidden features `latent`: [`Cache::last_hidden`] of the same forward
+/// pass; other heads ignore them), and the backward pass of a loss built from them and the
+/// entropy, for one update's minibatch.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct HeadBatch {
     scratch: HeadScratch,
@@ -457,9 +572,21 @@ impl HeadBatch {
     }
 
     /// `log π(a|o)` of each row into `log_probs` (`rows`), from the actor's output `out`.
-    pub fn log_probs(&mut self, head: &ActionHead, out: &[f32], actions: &[f32], log_probs: &mut [f32]) {
+    pub fn log_probs(
+        &mut self,
+        head: &ActionHead,
+        out: &[f32],
+        latent: &[f32],
+        actions: &[f32],
+        log_probs: &mut [f32],
+    ) {
         match head {
             ActionHead::Gaussian { log_std, .. } => diag_gaussian_log_prob(out, log_std, actions, log_probs),
+            ActionHead::StateDependent { bounds, log_std, .. } => {
+                let variances = &mut self.scratch.variances[..out.len()];
+                sde_variance(latent, log_std, bounds.dim(), variances);
+                sde_log_prob(out, variances, actions, log_probs);
+            }
             ActionHead::Categorical { n } => {
                 let rows = log_probs.len();
                 let lp = &mut self.scratch.log_probs[..rows * n];
@@ -478,6 +605,11 @@ impl HeadBatch {
     pub fn mean_entropy(&mut self, head: &ActionHead, rows: usize) -> f64 {
         match head {
             ActionHead::Gaussian { log_std, .. } => diag_gaussian_entropy(log_std) as f64,
+            ActionHead::StateDependent { bounds, .. } => {
+                let h = &mut self.scratch.entropies[..rows];
+                sde_entropy(&self.scratch.variances[..rows * bounds.dim()], bounds.dim(), h);
+                h.iter().map(|&v| v as f64).sum::<f64>() / rows as f64
+            }
             ActionHead::Categorical { n } => {
                 let h = &mut self.scratch.entropies[..rows];
                 categorical_entropy(&self.scratch.log_probs[..rows * n], *n, h);
@@ -488,12 +620,14 @@ impl HeadBatch {
 
     /// Backward of `L = Σ_i g_i log π(a_i|o_i) − ent_coef · mean_i H_i` (after
     /// [`HeadBatch::log_probs`] on the same rows): **writes** dL/d`out` (`rows × output_dim`)
-    /// and **writes** dL/dlog σ into `grad_log_std` (Gaussian only).
+    /// and **writes** dL/dlog σ into `grad_log_std` (Gaussian heads only). gSDE's features get
+    /// no gradient (SB3 detaches them).
     #[allow(clippy::too_many_arguments)]
     pub fn backward(
         &mut self,
         head: &ActionHead,
         out: &[f32],
+        latent: &[f32],
         actions: &[f32],
         grad_log_prob: &[f32],
         ent_coef: f32,
@@ -505,6 +639,25 @@ impl HeadBatch {
                 // H = Σ log σ_i + const for every row, so −c H adds −c to every ∂L/∂log σ_i.
                 grad_log_std.fill(-ent_coef);
                 diag_gaussian_log_prob_backward(out, log_std, actions, grad_log_prob, grad_out, grad_log_std);
+            }
+            ActionHead::StateDependent { bounds, log_std, .. } => {
+                let (rows, d) = (grad_log_prob.len(), bounds.dim());
+                // H depends on the state here, so its term joins log π's at σ(s)² row by row.
+                let grad_entropy = &mut self.scratch.entropies[..rows];
+                grad_entropy.fill(-ent_coef / rows as f32);
+                let variances = &self.scratch.variances[..rows * d];
+                let grad_variances = &mut self.scratch.grad_variances[..rows * d];
+                sde_log_prob_backward(
+                    out,
+                    variances,
+                    actions,
+                    grad_log_prob,
+                    if ent_coef == 0.0 { &[] } else { grad_entropy },
+                    grad_out,
+                    grad_variances,
+                );
+                grad_log_std.fill(0.0);
+                sde_variance_backward(latent, log_std, d, grad_variances, grad_log_std);
             }
             ActionHead::Categorical { n } => {
                 let rows = grad_log_prob.len();
@@ -569,9 +722,10 @@ impl PolicyGradient {
             *self = Self::new(nets, m.next_power_of_two());
         }
         let out_dim = nets.head.output_dim();
-        let out = nets.actor.forward(obs, m, &mut self.cache);
+        nets.actor.forward(obs, m, &mut self.cache);
+        let (out, latent) = (self.cache.output(), self.cache.last_hidden());
         let log_probs = &mut self.log_probs[..m];
-        self.head_batch.log_probs(&nets.head, out, actions, log_probs);
+        self.head_batch.log_probs(&nets.head, out, latent, actions, log_probs);
         let inv_m = 1.0 / m as f32;
         let mut loss = 0.0f64;
         for ((g, &wt), &lp) in self.grad_log_probs[..m].iter_mut().zip(w).zip(log_probs.iter()) {
@@ -583,6 +737,7 @@ impl PolicyGradient {
         self.head_batch.backward(
             &nets.head,
             out,
+            latent,
             actions,
             &self.grad_log_probs[..m],
             ent_coef,
@@ -643,8 +798,8 @@ pub(crate) fn prepare_obs(rms: Option<&RunningMeanStd>, obs: &[f64], out: &mut [
 }
 
 /// The deterministic policy of a trained on-policy actor: the Gaussian's mean μ(o) (of the
-/// normalized observation, when the agent normalizes), clipped to [−1, 1] and mapped onto the
-/// action box; or the most probable discrete action.
+/// normalized observation, when the agent normalizes; gSDE's too), clipped to [−1, 1] and
+/// mapped onto the action box; or the most probable discrete action.
 #[derive(Clone)]
 pub struct OnPolicyPolicy {
     name: &'static str,
@@ -676,7 +831,7 @@ impl Policy for OnPolicyPolicy {
         prepare_obs(self.obs_rms.as_ref(), obs, &mut self.obs);
         self.actor.predict(&self.obs, 1, &mut self.out);
         match &self.head {
-            ActionHead::Gaussian { bounds, .. } => {
+            ActionHead::Gaussian { bounds, .. } | ActionHead::StateDependent { bounds, .. } => {
                 for (i, out) in action.iter_mut().enumerate() {
                     *out = bounds.unscale(i, self.out[i].clamp(-1.0, 1.0) as f64);
                 }
@@ -698,7 +853,69 @@ impl Policy for OnPolicyPolicy {
 
 #[cfg(test)]
 mod tests {
-    use super::RewardScaler;
+    use super::{ActionHead, HeadBatch, RewardScaler};
+    use crate::env::Space;
+    use rand::{Rng, SeedableRng};
+
+    /// `Σ_i g_i log π(a_i|o_i) − c · mean_i H_i` of gSDE's head, as [`HeadBatch::backward`]
+    /// differentiates it.
+    fn sde_loss(head: &ActionHead, out: &[f32], latent: &[f32], actions: &[f32], g: &[f32], c: f32) -> f64 {
+        let rows = g.len();
+        let mut batch = HeadBatch::new(head, rows);
+        let mut log_probs = vec![0.0; rows];
+        batch.log_probs(head, out, latent, actions, &mut log_probs);
+        let entropy = batch.mean_entropy(head, rows);
+        log_probs.iter().zip(g).map(|(&lp, &gi)| (gi * lp) as f64).sum::<f64>() - c as f64 * entropy
+    }
+
+    #[test]
+    fn the_sde_head_backward_matches_finite_differences() {
+        // The entropy bonus is on (c ≠ 0), so its gradient through σ(s)² is checked too.
+        let (rows, features, d, c) = (6, 4, 2, 0.3f32);
+        let space = Space::Box { low: vec![-1.0; d], high: vec![1.0; d] };
+        let mut head = ActionHead::state_dependent(&space, -0.5, features).unwrap();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
+        let mut uniform =
+            |n: usize, scale: f32| -> Vec<f32> { (0..n).map(|_| rng.random_range(-scale..scale)).collect() };
+        let latent = uniform(rows * features, 1.0);
+        let out = uniform(rows * d, 0.5);
+        let actions = uniform(rows * d, 1.0);
+        let g = uniform(rows, 1.0);
+        head.log_std_mut().iter_mut().zip(uniform(features * d, 0.4)).for_each(|(l, x)| *l += x);
+
+        let mut batch = HeadBatch::new(&head, rows);
+        let mut log_probs = vec![0.0; rows];
+        batch.log_probs(&head, &out, &latent, &actions, &mut log_probs);
+        let (mut grad_out, mut grad_log_std) = (vec![0.0; rows * d], vec![f32::NAN; features * d]);
+        batch.backward(&head, &out, &latent, &actions, &g, c, &mut grad_out, &mut grad_log_std);
+
+        let h = 1e-3f32;
+        let check = |analytic: f32, plus: f64, minus: f64, what: &str| {
+            let numeric = (plus - minus) / (2.0 * h as f64);
+            let tol = 2e-3 * numeric.abs().max(1.0);
+            assert!((analytic as f64 - numeric).abs() <= tol, "{what}: {analytic} against {numeric}");
+        };
+        for i in 0..out.len() {
+            let (mut up, mut down) = (out.clone(), out.clone());
+            up[i] += h;
+            down[i] -= h;
+            let (lp, lm) = (
+                sde_loss(&head, &up, &latent, &actions, &g, c),
+                sde_loss(&head, &down, &latent, &actions, &g, c),
+            );
+            check(grad_out[i], lp, lm, &format!("dL/dμ[{i}]"));
+        }
+        for (i, &analytic) in grad_log_std.iter().enumerate() {
+            let (mut up, mut down) = (head.clone(), head.clone());
+            up.log_std_mut()[i] += h;
+            down.log_std_mut()[i] -= h;
+            let (lp, lm) = (
+                sde_loss(&up, &out, &latent, &actions, &g, c),
+                sde_loss(&down, &out, &latent, &actions, &g, c),
+            );
+            check(analytic, lp, lm, &format!("dL/dlog σ[{i}]"));
+        }
+    }
 
     #[test]
     fn reward_scaling_matches_sb3_vec_normalize() {

@@ -258,6 +258,7 @@ impl Ppo {
             activation: config.activation,
             ortho_init: config.ortho_init,
             log_std_init: config.log_std_init,
+            state_dependent_noise: false,
             normalize_observations: config.normalize_observations,
             critic: true,
             reward_scaling: config.normalize_rewards.then_some((config.n_envs, config.gamma)),
@@ -398,9 +399,10 @@ impl Ppo {
                 let actions = &self.mb_actions[..m * ad];
 
                 // The ratio r = exp(log π_θ(a|o) − log π_θold(a|o)) and the clipped surrogate.
-                let out = nets.actor.forward(obs, m, &mut self.actor_cache);
+                nets.actor.forward(obs, m, &mut self.actor_cache);
+                let (out, latent) = (self.actor_cache.output(), self.actor_cache.last_hidden());
                 let log_probs = &mut self.log_probs[..m];
-                self.head_batch.log_probs(&nets.head, out, actions, log_probs);
+                self.head_batch.log_probs(&nets.head, out, latent, actions, log_probs);
                 let inv_m = 1.0 / m as f32;
                 let (mut policy_loss, mut approx_kl) = (0.0f64, 0.0f64);
                 #[allow(clippy::needless_range_loop)]
@@ -428,6 +430,7 @@ impl Ppo {
                 self.head_batch.backward(
                     &nets.head,
                     out,
+                    latent,
                     actions,
                     &self.grad_log_probs[..m],
                     ent_coef,
@@ -470,7 +473,7 @@ impl Ppo {
         stats.entropy = match &nets.head {
             ActionHead::Gaussian { log_std, .. } => diag_gaussian_entropy(log_std) as f64,
             // The mean entropy of the last minibatch, before its step.
-            ActionHead::Categorical { .. } => entropy,
+            ActionHead::StateDependent { .. } | ActionHead::Categorical { .. } => entropy,
         };
         self.rollout.clear();
         stats
@@ -524,6 +527,8 @@ impl Agent for Ppo {
             log_std: extra.log_std,
             obs_rms: extra.obs_rms,
             reward_scaler: extra.reward_scaler,
+            // PPO has no gSDE.
+            exploration: None,
         })?;
         let (actor, actor_adam) = actor.trained();
         let (critic, critic_adam) = critic.trained();

@@ -196,6 +196,7 @@ impl Reinforce {
             activation: config.activation,
             ortho_init: config.ortho_init,
             log_std_init: config.log_std_init,
+            state_dependent_noise: false,
             normalize_observations: false,
             critic: with_baseline,
             reward_scaling: None,

@@ -682,6 +682,14 @@ impl Cache {
         &self.acts[last][..self.batch * self.widths[last]]
     }
 
+    /// The last hidden layer's activations of the last forward pass (`batch × width`), or
+    /// the input for a network without hidden layers: the features the output layer reads
+    /// (what gSDE's noise is a function of).
+    pub fn last_hidden(&self) -> &[f32] {
+        let at = self.widths.len() - 2;
+        &self.acts[at][..self.batch * self.widths[at]]
+    }
+
     fn matches(&self, layers: &[LayerInfo]) -> bool {
         self.widths.len() == layers.len() + 1
             && self.widths[0] == layers[0].input

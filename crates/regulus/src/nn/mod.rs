@@ -53,6 +53,7 @@ mod matmul;
 mod mlp;
 mod norm;
 mod rmsprop;
+mod sde;
 mod serialize;
 mod tanh;
 mod update;
@@ -71,5 +72,9 @@ pub use init::orthogonal_init;
 pub use loss::{huber, mse};
 pub use mlp::{Activation, Cache, LayerInfo, Mlp, MlpSpec};
 pub use rmsprop::{Rmsprop, RmspropConfig};
+pub use sde::{
+    sde_entropy, sde_exploration_matrices, sde_log_prob, sde_log_prob_backward, sde_sample, sde_variance,
+    sde_variance_backward, SDE_EPSILON,
+};
 pub use serialize::{load, load_from, save, save_to, FORMAT_VERSION, MAGIC};
 pub use update::{clip_grad_norm, clip_grad_norm_many, polyak_update};
