@@ -2,6 +2,7 @@
 //! gains, error covariances and poles.
 
 use crate::env_file::build_env;
+use crate::lqr::rows;
 use anyhow::Result;
 use nalgebra::DMatrix;
 use regulus::control::estimator::{Gains, PlantEstimator};
@@ -38,10 +39,6 @@ pub struct LqeArgs {
     /// Print JSON: {"A", "C", "Qn", "Rn", "L", "M", "P", "Z", "poles", ...}.
     #[arg(long)]
     json: bool,
-}
-
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
 fn print_matrix(name: &str, m: &DMatrix<f64>) {

@@ -34,7 +34,8 @@ pub struct LqrArgs {
     json: bool,
 }
 
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+/// A matrix as a list of rows, for JSON and tables.
+pub(crate) fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 

@@ -31,6 +31,7 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
+use super::tabular::episodes_can_start;
 use super::{Mdp, MdpError, QTable, Solution};
 
 /// How the two step sizes change over the run.
@@ -224,13 +225,5 @@ fn validate(mdp: &Mdp, config: &ActorCriticConfig) -> Result<(), MdpError> {
             });
         }
     }
-    if !config.exploring_starts && mdp.start().is_none() {
-        return Err(MdpError::NoStart);
-    }
-    if (0..mdp.n_states()).all(|s| mdp.is_terminal(s)) {
-        return Err(MdpError::NoActions {
-            state: "(every state is terminal; there is nothing to learn)".into(),
-        });
-    }
-    Ok(())
+    episodes_can_start(mdp, config.exploring_starts)
 }

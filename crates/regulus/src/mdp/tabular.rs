@@ -358,7 +358,13 @@ fn validate(mdp: &Mdp, config: &TabularConfig) -> Result<(), MdpError> {
             expected: "an episode needs at least one step",
         });
     }
-    if !config.exploring_starts && mdp.start().is_none() {
+    episodes_can_start(mdp, config.exploring_starts)
+}
+
+/// What every sampling learner needs of `mdp`: a start state unless episodes start anywhere
+/// (`exploring_starts`), and a state that is not terminal.
+pub(super) fn episodes_can_start(mdp: &Mdp, exploring_starts: bool) -> Result<(), MdpError> {
+    if !exploring_starts && mdp.start().is_none() {
         return Err(MdpError::NoStart);
     }
     if (0..mdp.n_states()).all(|s| mdp.is_terminal(s)) {
