@@ -2,6 +2,9 @@
 //! `tools/make_kalman_fixtures.py`), the errors on bad input, the time-varying filter's
 //! convergence to the steady-state gain, and its error covariance against a χ² test.
 
+#[path = "common/fixture_matrix.rs"]
+mod fixture_matrix;
+use fixture_matrix::matrix;
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -12,17 +15,6 @@ use serde_json::Value;
 fn fixture() -> Value {
     let path = format!("{}/../../tests/fixtures/kalman/kalman.json", env!("CARGO_MANIFEST_DIR"));
     serde_json::from_str(&std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))).unwrap()
-}
-
-fn matrix(v: &Value) -> DMatrix<f64> {
-    let rows: Vec<Vec<f64>> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
-        .collect();
-    let (n, m) = (rows.len(), rows.first().map_or(0, Vec::len));
-    DMatrix::from_fn(n, m, |i, j| rows[i][j])
 }
 
 fn assert_close(what: &str, got: &DMatrix<f64>, want: &DMatrix<f64>) {

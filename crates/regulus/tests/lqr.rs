@@ -1,6 +1,9 @@
 //! Linearization, LQR design and the hybrid controller, checked against SciPy fixtures
 //! (`tools/make_riccati_fixtures.py`) and in the nonlinear simulation.
 
+#[path = "common/fixture_matrix.rs"]
+mod fixture_matrix;
+use fixture_matrix::matrix;
 use nalgebra::DMatrix;
 use regulus::control::{linearize, Design, HybridPolicy, LinearityFactor, Lqr, LqrError, LqrPolicy};
 use regulus::env::{make, make_with_config, Env, EnvError, ResetOptions};
@@ -11,16 +14,6 @@ use std::path::PathBuf;
 fn fixtures() -> Value {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/riccati/balance.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn matrix(v: &Value) -> DMatrix<f64> {
-    let rows: Vec<Vec<f64>> = v
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
-        .collect();
-    DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
 }
 
 fn rel_err(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {

@@ -1,6 +1,9 @@
 //! The Riccati solvers and `expm` against SciPy fixtures (tools/make_riccati_fixtures.py), plus
 //! reconstruction checks that do not trust the solver's own figures, and the error cases.
 
+#[path = "common/fixture_matrix.rs"]
+mod fixture_matrix;
+use fixture_matrix::matrix as mat;
 use nalgebra::{Complex, DMatrix};
 use regulus::control::expm::expm;
 use regulus::control::riccati::{care, dare, RiccatiError, RiccatiSolution, TimeDomain};
@@ -11,12 +14,6 @@ fn fixture(name: &str) -> Value {
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{path}: {e} (run tools/make_riccati_fixtures.py)"));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
-}
-
-fn mat(v: &Value) -> DMatrix<f64> {
-    let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).expect("matrix as list of rows");
-    let ncols = rows.first().map_or(0, Vec::len);
-    DMatrix::from_fn(rows.len(), ncols, |i, j| rows[i][j])
 }
 
 fn m(rows: usize, cols: usize, data: &[f64]) -> DMatrix<f64> {
