@@ -4,7 +4,7 @@ use crate::env_file::build_env;
 use crate::plot;
 use anyhow::{bail, Context, Result};
 use regulus::control::hybrid::{HybridPolicy, LinearityFactor};
-use regulus::control::{Lqr, LqrPolicy};
+use regulus::control::{FiniteDifferenceLqr, LqgPolicy, LqgSettings, Lqr, LqrPolicy};
 use regulus::env::{Env, ResetOptions};
 use regulus::policy::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
 use std::fmt::Write as _;
@@ -16,8 +16,11 @@ pub struct SimulateArgs {
     /// Env id (see `regulus envs`).
     #[arg(long)]
     env: String,
-    /// Policy: `zero` (action 0), `random` (uniform over the action space), `lqr`, or a run
-    /// directory made by `regulus train` (its trained policy).
+    /// Policy: `zero` (action 0), `random` (uniform over the action space), `lqr` (on the
+    /// true state), `lqg` (a Kalman filter on the env's sensor readings, then the LQR),
+    /// `lqr-fd` (the LQR on the raw readings, finite-difference velocities), or a run
+    /// directory made by `regulus train` (its trained policy). `lqg` and `lqr-fd` need an env
+    /// with a `[measurement]` section in `--config`.
     #[arg(long, default_value = "random")]
     policy: String,
     /// With `--policy lqr` or `--hybrid`: the discrete design (DARE at the env's Δt) instead of
@@ -37,7 +40,8 @@ pub struct SimulateArgs {
     /// Exact initial plant state, comma-separated in the plant's state order (raw state).
     #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
     init: Option<Vec<f64>>,
-    /// TOML file with env overrides (`dt`, `integrator`, `[plant]`, `[task]`).
+    /// TOML file with env overrides (`dt`, `integrator`, `[plant]`, `[task]`, `[measurement]`,
+    /// `frame_stack`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Write the trajectory here as CSV (`-`: to standard output).
@@ -64,7 +68,11 @@ fn build_policy(name: &str, env: &dyn Env, seed: u64, discrete: bool) -> Result<
             }
             Ok(Box::new(LqrPolicy::new(&lqr, env.plant().expect("Lqr::for_env checked the plant"))))
         }
-        other => bail!("unknown policy `{other}`; choose one of: zero, random, lqr, or a run directory"),
+        "lqg" => Ok(Box::new(LqgPolicy::for_env(env, &LqgSettings::default())?)),
+        "lqr-fd" => Ok(Box::new(FiniteDifferenceLqr::for_env(env)?)),
+        other => bail!(
+            "unknown policy `{other}`; choose one of: zero, random, lqr, lqg, lqr-fd, or a run directory"
+        ),
     }
 }
 

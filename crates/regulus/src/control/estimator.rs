@@ -27,6 +27,9 @@ pub enum EstimatorError {
     /// The Kalman gains do not exist for this model.
     #[error(transparent)]
     Kalman(#[from] KalmanError),
+    /// The regulator of an LQG does not exist for this model.
+    #[error(transparent)]
+    Lqr(#[from] super::lqr::LqrError),
 }
 
 /// The steady-state gains, continuous or discrete.
@@ -82,7 +85,12 @@ pub struct PlantEstimator {
 }
 
 /// `values` with one value broadcast to `n`, or as given when there are `n` of them.
-fn diagonal(what: &str, values: &[f64], n: usize, of: &str) -> Result<DMatrix<f64>, EstimatorError> {
+pub(crate) fn diagonal(
+    what: &str,
+    values: &[f64],
+    n: usize,
+    of: &str,
+) -> Result<DMatrix<f64>, EstimatorError> {
     let v: Vec<f64> = match values.len() {
         1 => vec![values[0]; n],
         k if k == n => values.to_vec(),

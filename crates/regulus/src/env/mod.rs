@@ -16,6 +16,7 @@
 //! reproducible by default.
 
 pub mod gym;
+pub mod measurement;
 pub mod registry;
 pub mod robot;
 mod running_mean_std;
@@ -24,6 +25,7 @@ pub mod task;
 pub mod vec;
 pub mod wrappers;
 
+pub use measurement::{MeasurementConfig, MeasurementModel};
 pub use registry::{make, make_with_config, registered, EnvSpec};
 pub use running_mean_std::RunningMeanStd;
 pub use space::{Action, Space};
@@ -149,6 +151,11 @@ pub trait Env: Send {
     /// unknown). The training loop compares mean Q estimates with the largest discounted
     /// return it allows, r_max⁺/(1 − γ), to flag over-estimation (thesis Fig. 11).
     fn reward_bound(&self) -> Option<f64> {
+        None
+    }
+    /// The sensor model, when the observation is a [`Measurement`](wrappers::Measurement) of
+    /// the plant's states (possibly frame-stacked) rather than the full state.
+    fn measurement(&self) -> Option<&MeasurementModel> {
         None
     }
 }

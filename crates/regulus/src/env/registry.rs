@@ -35,11 +35,16 @@
 //! [task]           # any field of Task
 //! offset = 1.0
 //! horizon = 150
+//! [measurement]    # observe a sensor's reading instead of the state (MeasurementConfig)
+//! measure = ["x", "theta"]
+//! noise_std = [0.01]
 //! ```
+//! and `frame_stack = k` (a top-level key) makes the observation the last k of them.
 
 use super::gym::{CartPoleV1, PendulumV1};
+use super::measurement::MeasurementConfig;
 use super::robot::RobotNav;
-use super::wrappers::TimeLimit;
+use super::wrappers::{FrameStack, Measurement, TimeLimit};
 use super::{Env, EnvError, PlantEnv, Task};
 use crate::plant::{
     CartPole, CartPoleParams, Furuta, FurutaParams, Integrator, Pendulum, PendulumParams, Plant,
@@ -126,6 +131,21 @@ struct EnvConfig<P> {
     integrator: Option<Integrator>,
     plant: Option<P>,
     task: Option<TaskOverrides>,
+    measurement: Option<MeasurementConfig>,
+    frame_stack: Option<usize>,
+}
+
+impl<P> EnvConfig<P> {
+    /// The sensor-side settings, which every plant env applies alike.
+    fn observe(&mut self) -> Observe {
+        Observe { measurement: self.measurement.take(), frame_stack: self.frame_stack }
+    }
+}
+
+/// What the agent observes: a sensor's reading instead of the state, and stacked frames.
+struct Observe {
+    measurement: Option<MeasurementConfig>,
+    frame_stack: Option<usize>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -169,7 +189,7 @@ pub fn make_with_config(id: &str, config: &str) -> Result<Box<dyn Env>, EnvError
             }
         }
         "pendulum-balance" | "pendulum-swingup" => {
-            let cfg: EnvConfig<PendulumParams> = parse(id, config)?;
+            let mut cfg: EnvConfig<PendulumParams> = parse(id, config)?;
             let plant = Pendulum::new(cfg.plant.unwrap_or_default())?;
             let swing = id.ends_with("swingup");
             let task = Task {
@@ -181,10 +201,10 @@ pub fn make_with_config(id: &str, config: &str) -> Result<Box<dyn Env>, EnvError
                 limits: vec![f64::INFINITY; 2],
                 horizon: spec.horizon,
             };
-            build(id, Box::new(plant), task, cfg.dt, cfg.integrator, cfg.task)?
+            build(id, Box::new(plant), task, cfg.observe(), cfg.dt, cfg.integrator, cfg.task)?
         }
         "cartpole-balance" | "cartpole-swingup" => {
-            let cfg: EnvConfig<CartPoleParams> = parse(id, config)?;
+            let mut cfg: EnvConfig<CartPoleParams> = parse(id, config)?;
             let plant = CartPole::new(cfg.plant.unwrap_or_default())?;
             let swing = id.ends_with("swingup");
             let task = Task {
@@ -201,11 +221,11 @@ pub fn make_with_config(id: &str, config: &str) -> Result<Box<dyn Env>, EnvError
                 ],
                 horizon: spec.horizon,
             };
-            build(id, Box::new(plant), task, cfg.dt, cfg.integrator, cfg.task)?
+            build(id, Box::new(plant), task, cfg.observe(), cfg.dt, cfg.integrator, cfg.task)?
         }
         "furuta-balance" | "furuta-swingup" => {
             let swing = id.ends_with("swingup");
-            let cfg: EnvConfig<FurutaParams> = parse(id, config)?;
+            let mut cfg: EnvConfig<FurutaParams> = parse(id, config)?;
             let default = if swing { FurutaParams::swing_up() } else { FurutaParams::default() };
             let plant = Furuta::new(cfg.plant.unwrap_or(default))?;
             let task = if swing {
@@ -229,7 +249,7 @@ pub fn make_with_config(id: &str, config: &str) -> Result<Box<dyn Env>, EnvError
                     horizon: spec.horizon,
                 }
             };
-            build(id, Box::new(plant), task, cfg.dt, cfg.integrator, cfg.task)?
+            build(id, Box::new(plant), task, cfg.observe(), cfg.dt, cfg.integrator, cfg.task)?
         }
         "robot-nav" | "robot-nav-discrete" => {
             let nav = RobotNav::from_config(id, config)?;
@@ -250,11 +270,19 @@ fn build(
     id: &str,
     plant: Box<dyn Plant>,
     mut task: Task,
+    observe: Observe,
     dt: Option<f64>,
     integrator: Option<Integrator>,
     overrides: Option<TaskOverrides>,
 ) -> Result<Box<dyn Env>, EnvError> {
     overrides.unwrap_or_default().apply(&mut task);
-    let env = PlantEnv::new(id, plant, integrator.unwrap_or_default(), dt.unwrap_or(0.025), task)?;
-    Ok(Box::new(env))
+    let mut env: Box<dyn Env> =
+        Box::new(PlantEnv::new(id, plant, integrator.unwrap_or_default(), dt.unwrap_or(0.025), task)?);
+    if let Some(m) = observe.measurement {
+        env = Box::new(Measurement::new(env, &m)?);
+    }
+    if let Some(k) = observe.frame_stack {
+        env = Box::new(FrameStack::new(env, k)?);
+    }
+    Ok(env)
 }

@@ -2,18 +2,24 @@
 //! Gymnasium's wrappers do. Each owns the env it wraps (`Box<dyn Env>`) and passes through
 //! everything it does not change.
 
+use super::measurement::{MeasurementConfig, MeasurementModel};
 use super::{Action, Env, EnvError, Info, ResetOptions, RunningMeanStd, Space, Step, Task};
+use crate::plant::wrap_angle;
 use crate::plant::Plant;
 use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, Normal, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 
 /// Generates the pass-through methods a wrapper does not override: `common`, the ones no
-/// wrapper here changes (identity, state views, the model), then the listed others.
+/// wrapper here changes (identity, state views, the model), then the listed others; `base` is
+/// `common` without the observation space and the sensor model, for wrappers that may change
+/// them.
 macro_rules! delegate {
     (common $(, $method:ident)* $(,)?) => {
+        delegate!(base, observation_space, measurement $(, $method)*);
+    };
+    (base $(, $method:ident)* $(,)?) => {
         delegate!(@one id);
-        delegate!(@one observation_space);
         delegate!(@one state);
         delegate!(@one state_names);
         delegate!(@one action_names);
@@ -36,15 +42,18 @@ macro_rules! delegate {
     (@one plant) => { fn plant(&self) -> Option<&dyn Plant> { self.inner.plant() } };
     (@one task) => { fn task(&self) -> Option<&Task> { self.inner.task() } };
     (@one reward_bound) => { fn reward_bound(&self) -> Option<f64> { self.inner.reward_bound() } };
+    (@one measurement) => { fn measurement(&self) -> Option<&MeasurementModel> { self.inner.measurement() } };
 }
 
 /// Implements [`Env`] for a wrapper that keeps its own observation in `self.buffer`, filled
 /// from the inner env's by `self.transform()` after every reset and step (`self.on_reset(seed)`
-/// runs first on a reset).
+/// runs first on a reset). The listed methods pass through; the items after `;` are the
+/// wrapper's own (e.g. `observation_space` when it changes the observation's shape).
 macro_rules! observation_wrapper {
-    ($ty:ty) => {
+    ($ty:ty $(, $method:ident)*; $($own:item)*) => {
         impl Env for $ty {
-            delegate!(common, action_space, max_episode_steps, reward_bound);
+            delegate!(base, action_space, max_episode_steps, reward_bound $(, $method)*);
+            $($own)*
             fn observation(&self) -> &[f64] {
                 &self.buffer
             }
@@ -319,7 +328,7 @@ impl ObservationNoise {
     }
 }
 
-observation_wrapper!(ObservationNoise);
+observation_wrapper!(ObservationNoise, observation_space, measurement;);
 
 /// Normalizes observations by a running mean and variance (Gymnasium's
 /// `NormalizeObservation`): o′ = (o − μ) / √(σ² + ε), with the statistics updated from every
@@ -359,4 +368,123 @@ impl NormalizeObservation {
     }
 }
 
-observation_wrapper!(NormalizeObservation);
+observation_wrapper!(NormalizeObservation, observation_space, measurement;);
+
+/// The env seen through a sensor: its observation is the reading y = x_S + b + v of the
+/// measured states S (see [`super::measurement`]). Reward, termination and the raw state pass
+/// through, so a controller that reads the state still can: it is the unattainable reference.
+pub struct Measurement {
+    inner: Box<dyn Env>,
+    model: MeasurementModel,
+    space: Space,
+    rng: Pcg64Mcg,
+    buffer: Vec<f64>,
+}
+
+impl Measurement {
+    /// Wraps `inner`, which must be built on a plant.
+    pub fn new(inner: Box<dyn Env>, config: &MeasurementConfig) -> Result<Self, EnvError> {
+        let plant = inner.plant().ok_or_else(|| {
+            EnvError::InvalidConfig(format!(
+                "{} has no plant model to measure; [measurement] applies to the regulus plant envs",
+                inner.id()
+            ))
+        })?;
+        let model = MeasurementModel::new(plant, config)?;
+        let p = model.len();
+        Ok(Self {
+            inner,
+            space: Space::uniform_box(p, f64::NEG_INFINITY, f64::INFINITY),
+            rng: Pcg64Mcg::seed_from_u64(0x5e45),
+            buffer: vec![0.0; p],
+            model,
+        })
+    }
+
+    fn on_reset(&mut self, seed: Option<u64>) {
+        if let Some(seed) = seed {
+            // Decorrelate from the env's generator and from ObservationNoise's.
+            self.rng = Pcg64Mcg::seed_from_u64(seed ^ 0xC2B2_AE3D_27D4_EB4F);
+        }
+    }
+
+    fn transform(&mut self) {
+        let x = self.inner.state();
+        let m = &self.model;
+        for (k, y) in self.buffer.iter_mut().enumerate() {
+            let raw = x[m.states[k]];
+            let read = if m.angles[k] { wrap_angle(raw) } else { raw };
+            let noise: f64 = StandardNormal.sample(&mut self.rng);
+            *y = read + m.bias[k] + m.noise_std[k] * noise;
+        }
+    }
+}
+
+observation_wrapper!(Measurement;
+    fn observation_space(&self) -> &Space {
+        &self.space
+    }
+    fn measurement(&self) -> Option<&MeasurementModel> {
+        Some(&self.model)
+    }
+);
+
+/// The last `k` observations side by side, oldest first (Gymnasium's `FrameStackObservation`
+/// with `padding_type="reset"`: after a reset every frame is the reset's observation). The
+/// standard remedy for partial observability: from positions alone, two frames tell a
+/// velocity.
+pub struct FrameStack {
+    inner: Box<dyn Env>,
+    frames: usize,
+    space: Space,
+    buffer: Vec<f64>,
+    fresh: bool,
+}
+
+impl FrameStack {
+    /// Wraps `inner` with `frames` (≥ 1) frames.
+    pub fn new(inner: Box<dyn Env>, frames: usize) -> Result<Self, EnvError> {
+        if frames == 0 {
+            return Err(EnvError::InvalidConfig("frame_stack = 0: stack at least 1 frame".into()));
+        }
+        let Space::Box { low, high } = inner.observation_space() else {
+            return Err(EnvError::InvalidConfig(format!(
+                "frame_stack needs a Box observation; {} has a discrete one",
+                inner.id()
+            )));
+        };
+        let space = Space::Box { low: low.repeat(frames), high: high.repeat(frames) };
+        let dim = low.len();
+        Ok(Self { inner, frames, space, buffer: vec![0.0; dim * frames], fresh: true })
+    }
+
+    /// Frames per observation.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    fn on_reset(&mut self, _seed: Option<u64>) {
+        self.fresh = true;
+    }
+
+    fn transform(&mut self) {
+        let obs = self.inner.observation();
+        let d = obs.len();
+        if self.fresh {
+            for frame in self.buffer.chunks_exact_mut(d) {
+                frame.copy_from_slice(obs);
+            }
+            self.fresh = false;
+        } else {
+            self.buffer.copy_within(d.., 0);
+            let n = self.buffer.len();
+            self.buffer[n - d..].copy_from_slice(obs);
+        }
+    }
+}
+
+observation_wrapper!(FrameStack, measurement;
+    fn observation_space(&self) -> &Space {
+        &self.space
+    }
+);
