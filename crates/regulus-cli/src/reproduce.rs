@@ -25,8 +25,9 @@ pub struct ReproduceArgs {
     /// The first seed: the runs of every study use SEED, SEED+1, … [default: 0].
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, comparison, pg);
-    /// with --resume into one directory, the studies add up to the whole report [default: all].
+    /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, comparison, pg,
+    /// sensor-noise); with --resume into one directory, the studies add up to the whole report
+    /// [default: all].
     #[arg(long, value_name = "STUDY[,STUDY]")]
     only: Option<String>,
     /// Print the jobs and their estimated CPU time here (measured by a brief training of each

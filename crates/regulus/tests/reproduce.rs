@@ -93,11 +93,12 @@ fn every_study_that_trains_runs_every_seed() {
             assert!(names.contains(&format!("{name}.s{seed}").as_str()), "{name}.s{seed} missing");
         }
     }
-    // 12 balance pairs, 3 swing-ups, 9 comparison pairs, less the 3 pairs they share, and the
-    // policy-gradient study's 5 learners, 2 seeds.
-    assert_eq!(n, 2 * (12 + 3 + 9 - 3 + 5));
+    // 12 balance pairs, 3 swing-ups, 9 comparison pairs, less the 3 pairs they share, the
+    // policy-gradient study's 5 learners and the sensor-noise study's 2 plants × 4 noise
+    // levels, 2 seeds.
+    assert_eq!(n, 2 * (12 + 3 + 9 - 3 + 5 + 8));
     // --full uses five seeds.
-    assert_eq!(plan::jobs(&Budget::full(), &Study::ALL, 0, &no_preset).len(), 5 * 26);
+    assert_eq!(plan::jobs(&Budget::full(), &Study::ALL, 0, &no_preset).len(), 5 * 34);
     let only = plan::jobs(&tiny(), &[Study::Swingup], 0, &no_preset);
     assert_eq!(only.len(), 6, "the swing-ups alone: 3 envs × 2 seeds");
     assert!(plan::jobs(&tiny(), &[Study::DpVsDqn], 0, &no_preset).is_empty());
@@ -180,12 +181,38 @@ fn the_first_seed_shifts_every_run() {
 }
 
 #[test]
+fn the_sensor_noise_runs_train_on_the_readings_the_study_scores_the_controllers_on() {
+    use regulus::study::reproduce::plan::{SENSOR_ENVS, SENSOR_FRAMES, SENSOR_NOISE, SENSOR_RUNS};
+    let jobs = plan::jobs(&tiny(), &[Study::SensorNoise], 0, &no_preset);
+    assert_eq!(jobs.len(), 8 * 2);
+    for (i, run) in SENSOR_RUNS.iter().enumerate() {
+        let (env_id, measure) = SENSOR_ENVS[i / SENSOR_NOISE.len()];
+        let sigma = SENSOR_NOISE[i % SENSOR_NOISE.len()];
+        assert_eq!((run.env, run.agent), (env_id, "td3"));
+        let job = jobs.iter().find(|j| j.name == run.job_name(1)).expect("every seed's job");
+        let config = regulus::train::overrides::resolve_config(
+            presets(env_id, "td3").as_deref(),
+            "",
+            "",
+            &job.overrides,
+        )
+        .expect("the variant's config resolves");
+        let env = config.make_env().expect("its env builds");
+        let model = env.measurement().expect("TD3 sees the sensor");
+        assert_eq!(model.names, measure.iter().map(|m| m.to_string()).collect::<Vec<_>>(), "{}", job.name);
+        assert!(model.noise_std.iter().all(|s| *s == sigma), "{}: {:?}", job.name, model.noise_std);
+        assert_eq!(env.observation_space().dim(), SENSOR_FRAMES * measure.len(), "{}", job.name);
+    }
+}
+
+#[test]
 fn study_names_parse_and_unknown_ones_are_named() {
     assert_eq!(Study::parse_list("swingup,roa,roa").unwrap(), vec![Study::Roa, Study::Swingup]);
     assert_eq!(Study::parse_list("dp-vs-dqn").unwrap(), vec![Study::DpVsDqn]);
     assert_eq!(Study::parse_list("pg").unwrap(), vec![Study::PolicyGradients]);
     assert_eq!(Study::parse_list("pg,roa").unwrap(), vec![Study::Roa, Study::PolicyGradients]);
-    assert_eq!(Study::ALL.last(), Some(&Study::PolicyGradients), "the report's last section");
+    assert_eq!(Study::ALL.last(), Some(&Study::SensorNoise), "the report's last section");
+    assert_eq!(Study::parse_list("sensor-noise").unwrap(), vec![Study::SensorNoise]);
     let err = Study::parse_list("roa,hybrid").unwrap_err();
     assert!(err.contains("`hybrid`") && err.contains("comparison") && err.contains("pg"), "{err}");
     assert!(Study::parse_list(",").is_err());
@@ -208,6 +235,8 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "**Who wins where.**",
         "## 6. Policy gradients (slides)",
         "### The variance of the gradient estimate for the six choices of Ψ",
+        "## 7. Control under sensor noise",
+        "TD3 against the LQG",
     ] {
         assert!(report.contains(heading), "REPORT.md lacks {heading}");
     }
@@ -218,7 +247,14 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         assert!(report.contains(&fig.file), "REPORT.md does not show {}", fig.file);
         assert!(fig.panels.iter().all(|p| !p.curves.is_empty()), "{} has an empty panel", fig.file);
     }
-    assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3 + 1);
+    assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3 + 1 + 2);
+    // The sensor-noise study: four controllers at four noise levels over both seeds, per plant.
+    let sensor = read(&a.join("data/sensor_furuta-balance.csv"));
+    assert_eq!(sensor.lines().count(), 1 + 4 * 4 * 2, "{sensor}");
+    for id in ["sensor-lqg-cartpole-balance", "sensor-lqg-furuta-balance"] {
+        let f = ra.findings.iter().find(|f| f.id == id).unwrap_or_else(|| panic!("no finding {id}"));
+        assert_eq!(f.claims.len(), 3, "one claim per σ > 0");
+    }
     // The policy-gradient study: five learners' curves, every Ψ per seed, both findings.
     let pg_fig = ra.figures.iter().find(|f| f.file == "figures/pg_cartpole.png").expect("the pg figure");
     let labels: Vec<&str> = pg_fig.panels[0].curves.iter().map(|c| c.label.as_str()).collect();
@@ -271,6 +307,7 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "mean_q_cartpole-balance_ddpg.csv",
         "pg_cartpole_curves.csv",
         "pg_gradient_variance.csv",
+        "sensor_cartpole-balance.csv",
     ] {
         assert_eq!(read(&a.join("data").join(name)), read(&b.join("data").join(name)), "{name} differs");
     }
@@ -297,7 +334,8 @@ fn studies_run_one_at_a_time_add_up_to_one_report() {
     assert!(report.contains("## 4. Dynamic programming"));
     assert!(!report.contains("## 2. Learning stability"));
     assert!(
-        report.contains("Not run in this directory yet: roa, stability, swingup, comparison, pg"),
+        report
+            .contains("Not run in this directory yet: roa, stability, swingup, comparison, pg, sensor-noise"),
         "{report}"
     );
     assert!(first.findings.iter().all(|f| f.id == "dp-vs-dqn"));

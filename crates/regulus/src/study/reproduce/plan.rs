@@ -38,6 +38,48 @@ pub const PG_RUNS: [StudyRun; 5] = [
     StudyRun::preset(PG_ENV, "ppo"),
 ];
 
+/// The plants of the sensor-noise study (thesis §2.1) and the states their sensor reads: the
+/// positions only (the cart and the pole; the arm and the pole).
+pub const SENSOR_ENVS: [(&str, &[&str]); 2] =
+    [("cartpole-balance", &["x", "theta"]), ("furuta-balance", &["phi", "theta"])];
+/// The sensor noise levels of the sensor-noise study, in the measured states' units.
+pub const SENSOR_NOISE: [f64; 4] = [0.0, 0.01, 0.05, 0.1];
+/// Frames the sensor-noise study's TD3 sees at once.
+pub const SENSOR_FRAMES: usize = 4;
+
+/// The TD3 preset on `$env`, trained on the sensor's readings of `$measure` at noise `$sigma`
+/// with [`SENSOR_FRAMES`] frames: the run `<env>.td3-sensor-<σ>.s<seed>`. Literals keep the
+/// overrides `'static`; `tests/reproduce.rs` checks them against [`SENSOR_ENVS`].
+macro_rules! sensor_run {
+    ($env:literal, $measure:literal, $sigma:literal) => {
+        StudyRun::variant(
+            $env,
+            "td3",
+            Variant {
+                name: concat!("sensor-", $sigma),
+                overrides: &[
+                    concat!("env_config.measurement.measure=", $measure),
+                    concat!("env_config.measurement.noise_std=[", $sigma, "]"),
+                    "env_config.frame_stack=4",
+                ],
+            },
+        )
+    };
+}
+
+/// The TD3 runs of the sensor-noise study: per plant of [`SENSOR_ENVS`], one per
+/// [`SENSOR_NOISE`] level, in that order.
+pub const SENSOR_RUNS: [StudyRun; 8] = [
+    sensor_run!("cartpole-balance", r#"["x", "theta"]"#, "0.0"),
+    sensor_run!("cartpole-balance", r#"["x", "theta"]"#, "0.01"),
+    sensor_run!("cartpole-balance", r#"["x", "theta"]"#, "0.05"),
+    sensor_run!("cartpole-balance", r#"["x", "theta"]"#, "0.1"),
+    sensor_run!("furuta-balance", r#"["phi", "theta"]"#, "0.0"),
+    sensor_run!("furuta-balance", r#"["phi", "theta"]"#, "0.01"),
+    sensor_run!("furuta-balance", r#"["phi", "theta"]"#, "0.05"),
+    sensor_run!("furuta-balance", r#"["phi", "theta"]"#, "0.1"),
+];
+
 /// One study of a reproduction (`--only` names them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -57,17 +99,22 @@ pub enum Study {
     /// the six choices of Ψ.
     #[serde(rename = "pg")]
     PolicyGradients,
+    /// Control under sensor noise (thesis §2.1): the LQR on the true state, the LQR on raw
+    /// readings, the LQG and TD3 on frame-stacked readings, on the cart-pole and the Furuta
+    /// pendulum.
+    SensorNoise,
 }
 
 impl Study {
     /// Every study, in the report's order.
-    pub const ALL: [Study; 6] = [
+    pub const ALL: [Study; 7] = [
         Study::Roa,
         Study::Stability,
         Study::Swingup,
         Study::DpVsDqn,
         Study::Comparison,
         Study::PolicyGradients,
+        Study::SensorNoise,
     ];
 
     /// The name `--only` takes.
@@ -79,6 +126,7 @@ impl Study {
             Study::DpVsDqn => "dp-vs-dqn",
             Study::Comparison => "comparison",
             Study::PolicyGradients => "pg",
+            Study::SensorNoise => "sensor-noise",
         }
     }
 
@@ -450,6 +498,7 @@ pub fn study_runs(study: Study) -> Vec<StudyRun> {
             }
         }
         Study::PolicyGradients => runs.extend(PG_RUNS),
+        Study::SensorNoise => runs.extend(SENSOR_RUNS),
     }
     runs
 }

@@ -7,6 +7,7 @@ use super::finding::Finding;
 use super::plan::{Budget, Study};
 use super::policy_gradients::{self, PolicyGradients};
 use super::roa::{self, RegionOfAttraction, FAR_DEG, NEAR_DEG};
+use super::sensor_noise::{self, SensorNoise};
 use super::stability::{self, QTraces};
 use super::swingup::{self, SwingUps};
 use crate::study::figure::Figure;
@@ -33,6 +34,8 @@ pub struct Results {
     pub comparison: Option<Vec<SeedRuns>>,
     /// The policy-gradient study.
     pub pg: Option<PolicyGradients>,
+    /// The sensor-noise study, per plant.
+    pub sensor: Option<Vec<SensorNoise>>,
 }
 
 impl Results {
@@ -45,6 +48,7 @@ impl Results {
             (Study::DpVsDqn, self.dp.is_some()),
             (Study::Comparison, self.comparison.is_some()),
             (Study::PolicyGradients, self.pg.is_some()),
+            (Study::SensorNoise, self.sensor.is_some()),
         ];
         present.iter().filter(|p| p.1).map(|p| p.0).collect()
     }
@@ -58,6 +62,7 @@ impl Results {
         t.extend(self.dp.as_ref().map(dp_vs_dqn::tables).unwrap_or_default());
         t.extend(self.comparison.as_deref().map(comparison::tables).unwrap_or_default());
         t.extend(self.pg.as_ref().map(policy_gradients::tables).unwrap_or_default());
+        t.extend(self.sensor.as_deref().map(sensor_noise::tables).unwrap_or_default());
         t
     }
 
@@ -70,6 +75,7 @@ impl Results {
         f.extend(self.dp.as_ref().map(dp_vs_dqn::figures).unwrap_or_default());
         f.extend(self.comparison.as_deref().map(comparison::figures).unwrap_or_default());
         f.extend(self.pg.as_ref().map(policy_gradients::figures).unwrap_or_default());
+        f.extend(self.sensor.as_deref().map(sensor_noise::figures).unwrap_or_default());
         f
     }
 
@@ -82,6 +88,7 @@ impl Results {
         f.extend(self.swingup.as_deref().map(|s| swingup::findings(s, b)).unwrap_or_default());
         f.extend(self.dp.as_ref().map(dp_vs_dqn::findings).unwrap_or_default());
         f.extend(self.pg.as_ref().map(policy_gradients::findings).unwrap_or_default());
+        f.extend(self.sensor.as_deref().map(sensor_noise::findings).unwrap_or_default());
         f
     }
 
@@ -156,6 +163,7 @@ impl Results {
             "dp_vs_dqn": dp,
             "comparison": comparison,
             "policy_gradients": pg,
+            "sensor_noise": self.sensor,
         })
     }
 }
