@@ -18,8 +18,9 @@ pub struct SimulateArgs {
     env: String,
     /// Policy: `zero` (action 0), `random` (uniform over the action space), `lqr` (on the
     /// true state), `lqg` (a Kalman filter on the env's sensor readings, then the LQR),
+    /// `lqg-ekf` (the same with an extended Kalman filter on the nonlinear plant),
     /// `lqr-fd` (the LQR on the raw readings, finite-difference velocities), or a run
-    /// directory made by `regulus train` (its trained policy). `lqg` and `lqr-fd` need an env
+    /// directory made by `regulus train` (its trained policy). `lqg`, `lqg-ekf` and `lqr-fd` need an env
     /// with a `[measurement]` section in `--config`.
     #[arg(long, default_value = "random")]
     policy: String,
@@ -69,9 +70,10 @@ fn build_policy(name: &str, env: &dyn Env, seed: u64, discrete: bool) -> Result<
             Ok(Box::new(LqrPolicy::new(&lqr, env.plant().expect("Lqr::for_env checked the plant"))))
         }
         "lqg" => Ok(Box::new(LqgPolicy::for_env(env, &LqgSettings::default())?)),
+        "lqg-ekf" => Ok(Box::new(LqgPolicy::for_env(env, &LqgSettings { extended: true, ..LqgSettings::default() })?)),
         "lqr-fd" => Ok(Box::new(FiniteDifferenceLqr::for_env(env)?)),
         other => bail!(
-            "unknown policy `{other}`; choose one of: zero, random, lqr, lqg, lqr-fd, or a run directory"
+            "unknown policy `{other}`; choose one of: zero, random, lqr, lqg, lqg-ekf, lqr-fd, or a run directory"
         ),
     }
 }

@@ -116,3 +116,23 @@ fn an_env_without_a_sensor_or_a_bad_setting_is_a_clear_error() {
     let bad = LqgSettings { min_noise_std: 0.0, ..LqgSettings::default() };
     assert!(LqgPolicy::for_env(env.as_ref(), &bad).unwrap_err().to_string().contains("min_noise_std"));
 }
+
+#[test]
+fn the_extended_filter_holds_the_furuta_pole_where_the_linear_model_lags() {
+    let config = "[measurement]\nmeasure = [\"phi\", \"theta\"]\nnoise_std = [0.01]\n";
+    let mut env = make_with_config("furuta-balance", config).unwrap();
+    let settings = LqgSettings { extended: true, ..LqgSettings::default() };
+    let mut ekf = LqgPolicy::for_env(env.as_ref(), &settings).unwrap();
+    assert_eq!(ekf.name(), "LQG (extended Kalman filter)");
+    let mut linear = LqgPolicy::for_env(env.as_ref(), &LqgSettings::default()).unwrap();
+    let (mut held, mut held_linear) = (0, 0);
+    for seed in 0..3 {
+        for theta in [-0.26, 0.26] {
+            held += usize::from(balanced(&from(env.as_mut(), &mut ekf, theta, seed)));
+            held_linear += usize::from(balanced(&from(env.as_mut(), &mut linear, theta, seed)));
+        }
+    }
+    // From 15°, σ = 0.01 rad: the LQR on the true state holds all six; so must the EKF.
+    assert_eq!(held, 6, "the extended filter held {held} of 6");
+    assert!(held_linear < held, "the linear filter held {held_linear} of 6");
+}

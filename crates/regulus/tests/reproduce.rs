@@ -248,9 +248,9 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         assert!(fig.panels.iter().all(|p| !p.curves.is_empty()), "{} has an empty panel", fig.file);
     }
     assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3 + 1 + 2);
-    // The sensor-noise study: four controllers at four noise levels over both seeds, per plant.
+    // The sensor-noise study: five controllers at four noise levels over both seeds, per plant.
     let sensor = read(&a.join("data/sensor_furuta-balance.csv"));
-    assert_eq!(sensor.lines().count(), 1 + 4 * 4 * 2, "{sensor}");
+    assert_eq!(sensor.lines().count(), 1 + 5 * 4 * 2, "{sensor}");
     for id in ["sensor-lqg-cartpole-balance", "sensor-lqg-furuta-balance"] {
         let f = ra.findings.iter().find(|f| f.id == id).unwrap_or_else(|| panic!("no finding {id}"));
         assert_eq!(f.claims.len(), 3, "one claim per σ > 0");

@@ -343,6 +343,18 @@ impl KalmanFilter {
         symmetrize(&mut self.p);
     }
 
+    /// The time update of an extended Kalman filter: the prediction `x` of the nonlinear model
+    /// and its transition Jacobian `a` at the last estimate, P ← a P aᵀ + G Qn Gᵀ.
+    ///
+    /// # Panics
+    /// If the shapes differ from the filter's.
+    pub fn predict_to(&mut self, x: DVector<f64>, a: &DMatrix<f64>) {
+        assert_eq!((x.len(), a.shape()), (self.x.len(), self.p.shape()), "KalmanFilter::predict_to: shapes");
+        self.x = x;
+        self.p = a * &self.p * a.transpose() + &self.w;
+        symmetrize(&mut self.p);
+    }
+
     /// The estimate: a posteriori after [`KalmanFilter::update`], a priori after
     /// [`KalmanFilter::predict`].
     pub fn estimate(&self) -> &DVector<f64> {

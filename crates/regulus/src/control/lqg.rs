@@ -15,9 +15,10 @@
 
 use super::estimator::{diagonal, EstimatorError};
 use super::kalman::KalmanFilter;
+use super::linearize::zero_order_hold;
 use super::lqr::{Design, Lqr, LqrPolicy};
 use crate::env::{Env, EnvError, MeasurementModel, Space};
-use crate::plant::{wrap_angle, Equilibrium};
+use crate::plant::{wrap_angle, Equilibrium, Integrator, Plant};
 use crate::policy::Policy;
 use nalgebra::{DMatrix, DVector};
 
@@ -32,6 +33,9 @@ pub struct LqgSettings {
     /// The smallest measurement standard deviation the filter assumes, in the measured units:
     /// a noiseless sensor is modelled as this exact, which keeps Rn invertible.
     pub min_noise_std: f64,
+    /// Predict with the plant's nonlinear model and its Jacobian at the estimate (an extended
+    /// Kalman filter) instead of the linear model about upright. The regulator stays the LQR.
+    pub extended: bool,
 }
 
 impl Default for LqgSettings {
@@ -45,13 +49,28 @@ impl Default for LqgSettings {
     /// pendulum it followed the arm too slowly and let the pole fall where the LQR on the true
     /// state holds it.
     fn default() -> Self {
-        Self { qn: vec![0.0], input_noise: vec![0.05], min_noise_std: 1e-3 }
+        Self { qn: vec![0.0], input_noise: vec![0.05], min_noise_std: 1e-3, extended: false }
+    }
+}
+
+/// The plant as the extended filter simulates it: its own copy, stepped by RK4.
+#[derive(Debug)]
+struct PlantModel {
+    plant: Box<dyn Plant>,
+    integrator: Integrator,
+    dt: f64,
+}
+
+impl Clone for PlantModel {
+    fn clone(&self) -> Self {
+        Self { plant: self.plant.clone_box(), integrator: self.integrator, dt: self.dt }
     }
 }
 
 /// The LQG controller as a [`Policy`] for an env whose observation is a sensor reading.
 #[derive(Debug, Clone)]
 pub struct LqgPolicy {
+    model: Option<PlantModel>,
     lqr: LqrPolicy,
     filter: KalmanFilter,
     sensor: MeasurementModel,
@@ -128,7 +147,13 @@ impl LqgPolicy {
         let x0 =
             DVector::from_iterator(n, task.init_center.iter().zip(&equilibrium.state).map(|(c, e)| c - e));
         let filter = KalmanFilter::new(&lqr.model.a, &lqr.model.b, &g, &c, &qn, &rn, &x0, &p0)?;
+        let model = settings.extended.then(|| PlantModel {
+            plant: plant.clone_box(),
+            integrator: Integrator::Rk4 { substeps: 4 },
+            dt: env.dt(),
+        });
         Ok(Self {
+            model,
             lqr: LqrPolicy::new(&lqr, plant),
             filter,
             limits,
@@ -150,7 +175,7 @@ impl LqgPolicy {
 
 impl Policy for LqgPolicy {
     fn name(&self) -> String {
-        "LQG".into()
+        if self.model.is_some() { "LQG (extended Kalman filter)" } else { "LQG" }.into()
     }
 
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
@@ -175,7 +200,21 @@ impl Policy for LqgPolicy {
         for (j, u) in action.iter().enumerate() {
             self.du[j] = u - self.equilibrium.action[j];
         }
-        self.filter.predict(&self.du);
+        match &self.model {
+            None => self.filter.predict(&self.du),
+            Some(m) => {
+                let (ac, bc) = m.plant.jacobians(&self.state, action);
+                let (a, _) = zero_order_hold(&ac, &bc, m.dt);
+                m.integrator.advance(m.plant.as_ref(), &mut self.state, action, m.dt).map_err(|e| {
+                    EnvError::NonFinite(format!("the LQG's model of the plant failed to step: {e}"))
+                })?;
+                let next = DVector::from_iterator(
+                    self.state.len(),
+                    self.state.iter().zip(&self.equilibrium.state).map(|(x, e)| x - e),
+                );
+                self.filter.predict_to(next, &a);
+            }
+        }
         for (a, limit) in action.iter_mut().zip(&self.limits) {
             *a /= limit;
         }

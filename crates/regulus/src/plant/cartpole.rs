@@ -131,6 +131,9 @@ impl Plant for CartPole {
     fn upright(&self) -> Equilibrium {
         Equilibrium { state: vec![0.0; 4], action: vec![0.0] }
     }
+    fn clone_box(&self) -> Box<dyn Plant> {
+        Box::new(self.clone())
+    }
     fn energy(&self, x: &[f64]) -> f64 {
         let p = &self.params;
         let (m, l) = (p.pole_mass, p.pole_length);

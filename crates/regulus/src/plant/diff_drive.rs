@@ -210,6 +210,9 @@ impl Plant for DiffDrive {
     }
     /// Kinetic energy ½mv² + ½Iω² of a uniform disc (I = ½mr²) when the velocities are
     /// states (lag on); 0 for the kinematic model, whose state holds no velocity.
+    fn clone_box(&self) -> Box<dyn Plant> {
+        Box::new(self.clone())
+    }
     fn energy(&self, x: &[f64]) -> f64 {
         let p = &self.params;
         if p.has_lag() {

@@ -198,6 +198,9 @@ impl Plant for Furuta {
     fn upright(&self) -> Equilibrium {
         Equilibrium { state: vec![0.0; 4], action: vec![0.0] }
     }
+    fn clone_box(&self) -> Box<dyn Plant> {
+        Box::new(self.clone())
+    }
     fn energy(&self, x: &[f64]) -> f64 {
         let (phi_dot, theta, theta_dot) = (x[1], x[2], x[3]);
         let (s, c) = theta.sin_cos();

@@ -109,6 +109,8 @@ pub trait Plant: Send + Sync + std::fmt::Debug {
     fn upright(&self) -> Equilibrium;
     /// Total mechanical energy (kinetic + potential), for conservation checks and shaping.
     fn energy(&self, x: &[f64]) -> f64;
+    /// A boxed copy (a controller that simulates the plant keeps its own).
+    fn clone_box(&self) -> Box<dyn Plant>;
     /// Jacobians (∂f/∂x, ∂f/∂u) at (x, u). The default uses central differences with a step
     /// scaled to each coordinate; plants with closed forms override it.
     fn jacobians(&self, x: &[f64], u: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {

@@ -99,6 +99,9 @@ impl Plant for Pendulum {
     fn upright(&self) -> Equilibrium {
         Equilibrium { state: vec![0.0, 0.0], action: vec![0.0] }
     }
+    fn clone_box(&self) -> Box<dyn Plant> {
+        Box::new(self.clone())
+    }
     fn energy(&self, x: &[f64]) -> f64 {
         let p = &self.params;
         0.5 * p.mass * p.length * p.length * x[1] * x[1] + p.mass * p.gravity * p.length * x[0].cos()

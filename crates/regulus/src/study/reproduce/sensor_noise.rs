@@ -5,6 +5,7 @@
 //! - the discrete LQR on the true state, the unattainable reference;
 //! - the same LQR on the raw readings, velocities by finite differences ([`FiniteDifferenceLqr`]);
 //! - the LQG: a Kalman filter on the readings, then the LQR ([`LqgPolicy`], default settings);
+//! - the same with an extended Kalman filter, which predicts with the nonlinear plant;
 //! - TD3 trained on the readings with [`SENSOR_FRAMES`] frames stacked (the preset's settings,
 //!   one run per σ and seed).
 //!
@@ -38,10 +39,10 @@ use std::path::Path;
 pub const STARTS_DEG: [f64; 6] = [-25.0, -15.0, -5.0, 5.0, 15.0, 25.0];
 
 /// The controllers, in the report's order.
-pub const CONTROLLERS: [&str; 4] =
-    ["LQR (true state)", "LQR (raw readings)", "LQG", "TD3 (stacked readings)"];
+pub const CONTROLLERS: [&str; 5] =
+    ["LQR (true state)", "LQR (raw readings)", "LQG", "LQG (extended KF)", "TD3 (stacked readings)"];
 const LQG: usize = 2;
-const TD3: usize = 3;
+const TD3: usize = 4;
 
 /// One controller's scores at every noise level: per σ, one value per seed.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -134,8 +135,11 @@ pub fn run(runs: &Path, seeds: &[u64]) -> Result<Vec<SensorNoise>, StudyError> {
                     let mut raw = FiniteDifferenceLqr::for_env(env.as_ref()).map_err(|e| config_error(&e))?;
                     let mut lqg = LqgPolicy::for_env(env.as_ref(), &LqgSettings::default())
                         .map_err(|e| config_error(&e))?;
+                    let extended = LqgSettings { extended: true, ..LqgSettings::default() };
+                    let mut ekf =
+                        LqgPolicy::for_env(env.as_ref(), &extended).map_err(|e| config_error(&e))?;
                     let mut out = Vec::with_capacity(CONTROLLERS.len());
-                    for policy in [&mut lqr as &mut dyn Policy, &mut raw, &mut lqg] {
+                    for policy in [&mut lqr as &mut dyn Policy, &mut raw, &mut lqg, &mut ekf] {
                         out.push(score(env.as_mut(), policy, seed)?);
                     }
                     let run = SENSOR_RUNS[p * SENSOR_NOISE.len() + k];
@@ -277,7 +281,8 @@ fn rl_against_lqg(st: &SensorNoise, k: usize) -> (Interval, Interval, &'static s
     (cost, balanced, verdict)
 }
 
-/// The report's section 7.
+/// The report's section 7. The finding is about the LQG as python-control and MATLAB design
+/// it, on the linear model; the extended filter is shown beside it.
 pub fn section(s: &mut String, studies: &[SensorNoise], budget: &Budget, findings: &[Finding]) {
     let _ = writeln!(s, "## 7. Control under sensor noise (thesis §2.1)\n");
     let shortened: Vec<String> = studies.iter().filter_map(|st| budget.shortens(&st.env)).collect();
@@ -288,7 +293,8 @@ pub fn section(s: &mut String, studies: &[SensorNoise], budget: &Budget, finding
          noise, the same for every controller): the discrete LQR on the true state (the unattainable reference), the \
          same LQR on the raw readings with finite-difference velocities, the LQG (a time-varying Kalman filter on the \
          readings with the env's own linear model, Rn = σ² and an input disturbance of 5 % of the actuator's limit, \
-         then the LQR on its estimate), and TD3 trained on the readings with {SENSOR_FRAMES} frames stacked (runs \
+         then the LQR on its estimate), the same with an extended Kalman filter (it predicts with the nonlinear \
+         plant and its Jacobian at the estimate; the regulator is still the LQR), and TD3 trained on the readings with {SENSOR_FRAMES} frames stacked (runs \
          `<env>.td3-sensor-<σ>.s*`, the TD3 preset{}). J = offset · horizon − total reward: Σ L(x, u) for an episode that \
          runs its horizon, with the offset charged for every step a fallen pole lost; balanced: the whole horizon ran \
          and |θ| ≤ 0.2 rad over its last tenth. Each cell is the mean over seeds [95 % interval] of the per-seed mean \
