@@ -1,5 +1,5 @@
 //! Optimal control and estimation: linearization, Riccati equations, LQR, Kalman filters and
-//! the hybrid LQR + RL controller.
+//! the hybrid LQR + RL controller, and the safety filters that stand between an agent and a plant.
 
 pub mod estimator;
 pub mod expm;
@@ -10,6 +10,7 @@ pub mod linearize;
 pub mod lqg;
 pub mod lqr;
 pub mod riccati;
+pub mod safety;
 
 pub use finite_difference::FiniteDifferenceLqr;
 pub use hybrid::{HybridPolicy, LinearityFactor};
