@@ -4,7 +4,9 @@ use crate::env_file::build_env;
 use crate::plot;
 use anyhow::{bail, Context, Result};
 use regulus::control::hybrid::{HybridPolicy, LinearityFactor};
+use regulus::control::safety::ShieldConfig;
 use regulus::control::{FiniteDifferenceLqr, LqgPolicy, LqgSettings, Lqr, LqrPolicy};
+use regulus::env::wrappers::Shielded;
 use regulus::env::{Env, ResetOptions};
 use regulus::policy::{rollout, Policy, RandomPolicy, Trajectory, ZeroPolicy};
 use std::fmt::Write as _;
@@ -38,11 +40,16 @@ pub struct SimulateArgs {
     /// Seed of the env's and the policy's generators.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Put a safety filter between the policy and the plant: `lqr` (the LQR fallback shield on
+    /// its verified set) or `cbf` (the CBF filter on the LQR's ellipsoid); for other barriers,
+    /// use `shield = { ... }` in `--config`.
+    #[arg(long, value_parser = ["lqr", "cbf"])]
+    shield: Option<String>,
     /// Exact initial plant state, comma-separated in the plant's state order (raw state).
     #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
     init: Option<Vec<f64>>,
     /// TOML file with env overrides (`dt`, `integrator`, `[plant]`, `[task]`, `[measurement]`,
-    /// `frame_stack`).
+    /// `frame_stack`, `shield`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Write the trajectory here as CSV (`-`: to standard output).
@@ -141,6 +148,14 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         let plant = env.plant().expect("build_policy(\"lqr\") checked the plant");
         policy = Box::new(HybridPolicy::new(lqr, policy, LinearityFactor::for_plant(plant)));
     }
+    if let Some(kind) = &args.shield {
+        if env.plant().is_none() {
+            bail!("--shield needs an env built on a regulus plant; {} is not", args.env);
+        }
+        let config: ShieldConfig = toml::from_str(&format!("kind = \"{kind}\""))?;
+        let filter = config.build(env.as_ref())?;
+        env = Box::new(Shielded::new(env, filter, 0.0)?);
+    }
     let steps = args.steps.or(env.max_episode_steps()).unwrap_or(1000);
     if steps == 0 {
         bail!("--steps 0 runs nothing; give at least 1");
@@ -176,7 +191,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     let last = trajectory.steps.last();
-    let summary = format!(
+    let mut summary = format!(
         "{}: {} steps, total reward {:.4}, {}",
         args.env,
         trajectory.steps.len(),
@@ -187,6 +202,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             _ => "stopped at --steps",
         }
     );
+    let shielded: Vec<bool> = trajectory.steps.iter().filter_map(|s| s.shield_corrected).collect();
+    if !shielded.is_empty() {
+        let corrected = shielded.iter().filter(|c| **c).count();
+        let _ = write!(summary, ", the shield corrected {corrected} of {} actions", shielded.len());
+    }
     // With the trajectory on standard output, the summary goes beside it, not into it.
     if args.out.as_ref().is_some_and(|p| p.as_os_str() == "-") {
         eprintln!("{summary}");

@@ -110,13 +110,14 @@ impl Env {
         Ok(PyArray1::from_iter(py, obs.iter().map(|&v| v as f32)))
     }
 
-    /// Steps; returns (obs, reward, terminated, truncated, cost, elapsed_steps).
+    /// Steps; returns (obs, reward, terminated, truncated, cost, elapsed_steps, shield), with
+    /// shield = (corrected, magnitude, infeasible) for a shielded env and None otherwise.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, f64, usize)> {
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, f64, usize, Option<(bool, f64, bool)>)> {
         if self.ended {
             // As Gymnasium's PassiveEnvChecker: the plant goes on, but the episode is over.
             PyErr::warn(
@@ -131,7 +132,8 @@ impl Env {
         let s = self.inner.step(to_env_action(&space, &self.action)).map_err(value_error)?;
         self.ended = s.terminated || s.truncated;
         let obs = PyArray1::from_iter(py, s.obs.iter().map(|&v| v as f32));
-        Ok((obs, s.reward, s.terminated, s.truncated, s.info.cost, s.info.elapsed_steps))
+        let shield = s.info.shield.map(|c| (c.corrected, c.magnitude, c.infeasible));
+        Ok((obs, s.reward, s.terminated, s.truncated, s.info.cost, s.info.elapsed_steps, shield))
     }
 
     /// The raw plant state.

@@ -67,6 +67,19 @@ def test_bad_input_raises_value_errors():
         regulus.RegulusEnv("pendulum-balance", config="[plant]\nmas = 2.0")
 
 
+def test_a_shielded_env_reports_its_corrections_in_info():
+    env = regulus.RegulusEnv("cartpole-balance", config='shield = { kind = "lqr" }')
+    env.reset(seed=0, options={"state": [0.0, 0.0, 0.3, 0.0]})
+    # Pushing the wrong way at 0.3 rad would leave the shield's set: it is corrected.
+    _, _, terminated, _, info = env.step(np.array([-1.0], dtype=np.float32))
+    assert info["shield"]["corrected"] and info["shield"]["magnitude"] > 0 and not terminated
+    plain = regulus.RegulusEnv("cartpole-balance")
+    plain.reset(seed=0)
+    assert "shield" not in plain.step(np.array([0.0], dtype=np.float32))[4]
+    with pytest.raises(ValueError, match="magic"):
+        regulus.RegulusEnv("cartpole-balance", config='shield = { kind = "magic" }')
+
+
 def test_pendulum_v1_matches_gymnasium():
     ours = gym.make("regulus/Pendulum-v1-v0")
     theirs = gym.make("Pendulum-v1")
@@ -212,7 +225,8 @@ def test_stepping_after_the_episode_ended_warns_as_gymnasium_does():
     env.reset(seed=0)
     terminated = truncated = False
     while not (terminated or truncated):
-        _, _, terminated, truncated, _, _ = env.step(0)
+        _, _, terminated, truncated, _, _, shield = env.step(0)
+        assert shield is None
     with pytest.warns(UserWarning, match="call reset"):
         env.step(0)
     env.reset(seed=1)

@@ -104,6 +104,8 @@ pub struct Transition {
     pub truncated: bool,
     /// The env's `is_success` after the step (tasks with a goal).
     pub is_success: Option<bool>,
+    /// Whether a safety filter corrected the step's action (`None` without a shield).
+    pub shield_corrected: Option<bool>,
 }
 
 /// A recorded episode: the initial state and one [`Transition`] per step.
@@ -204,6 +206,7 @@ pub fn rollout(
         obs.copy_from_slice(step.obs);
         let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
         let is_success = step.info.is_success;
+        let shield_corrected = step.info.shield.map(|c| c.corrected);
         steps.push(Transition {
             step: k,
             time: k as f64 * env.dt(),
@@ -213,6 +216,7 @@ pub fn rollout(
             terminated,
             truncated,
             is_success,
+            shield_corrected,
         });
         if terminated || truncated {
             break;

@@ -5,7 +5,7 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use regulus::control::safety::{Barrier, CbfFilter, LqrShield, SafetyError, SafetyFilter};
 use regulus::control::{Design, LqrPolicy};
-use regulus::env::{make, Action, ResetOptions};
+use regulus::env::{make, make_with_config, Action, ResetOptions};
 use regulus::plant::{
     CartPole, CartPoleParams, DiffDrive, DiffDriveParams, Equilibrium, Furuta, FurutaParams, Integrator,
     Plant, VarKind, Variable,
@@ -337,4 +337,103 @@ fn a_filter_that_cannot_be_built_says_why() {
         .contains("not built on a regulus plant"));
     let env = make("cartpole-balance").unwrap();
     assert!(LqrShield::for_env(env.as_ref(), Some(-1.0)).unwrap_err().to_string().contains("> 0"));
+}
+
+#[test]
+fn a_shielded_env_reports_each_correction_and_holds_the_pole_under_random_actions() {
+    // The LQR shield and the default CBF keep a set inside the task's limits; a limit on θ
+    // alone holds the pole but lets random pushes run the cart off its 5 m track.
+    for (shield, keeps_track) in [
+        ("{ kind = \"lqr\" }", true),
+        ("{ kind = \"cbf\" }", true),
+        ("{ kind = \"cbf\", limits = { theta = 0.4 }, alpha = 3.0 }", false),
+    ] {
+        let mut env = make_with_config("cartpole-balance", &format!("shield = {shield}")).unwrap();
+        let mut rng = Pcg64Mcg::seed_from_u64(4);
+        let (mut corrected, mut steps) = (0, 0);
+        for episode in 0..10u64 {
+            env.reset(Some(episode), &ResetOptions::from_state(vec![0.0, 0.0, 0.05, 0.0])).unwrap();
+            for _ in 0..300 {
+                let a = [rng.random_range(-1.0..=1.0)];
+                let step = env.step(Action::Continuous(&a)).unwrap();
+                let c = step.info.shield.expect("a shielded step reports its correction");
+                corrected += usize::from(c.corrected);
+                steps += 1;
+                let terminated = step.terminated;
+                assert!(
+                    regulus::plant::wrap_angle(env.state()[2]).abs() < 0.45,
+                    "{shield}: θ = {}",
+                    env.state()[2]
+                );
+                if terminated {
+                    assert!(
+                        !keeps_track && env.state()[0].abs() > 5.0,
+                        "{shield}: terminated at {:?}",
+                        env.state()
+                    );
+                    break;
+                }
+            }
+        }
+        println!("shield = {shield}: {corrected} of {steps} random actions corrected");
+        assert!(corrected > 0 && corrected < steps, "{shield}");
+    }
+}
+
+#[test]
+fn the_intervention_penalty_is_charged_only_when_asked_and_only_for_a_correction() {
+    let run = |config: &str| {
+        let mut env = make_with_config("cartpole-balance", config).unwrap();
+        env.reset(Some(0), &ResetOptions::from_state(vec![0.0, 0.0, 0.3, 0.0])).unwrap();
+        // Pushing the wrong way at 0.3 rad: every shield here corrects it.
+        let step = env.step(Action::Continuous(&[-1.0])).unwrap();
+        (step.reward, step.info.shield)
+    };
+    let (free, c) = run("shield = { kind = \"lqr\" }");
+    let c = c.unwrap();
+    assert!(c.corrected);
+    let (charged, _) = run("shield = { kind = \"lqr\", intervention_penalty = 2.0 }");
+    let limit = 70.0;
+    assert!((free - charged - 2.0 * c.magnitude / limit).abs() < 1e-9, "{free} {charged} {c:?}");
+    let (plain, shield) = run("");
+    assert!(shield.is_none() && plain != free);
+}
+
+#[test]
+fn a_wrong_shield_config_is_an_error_that_names_it() {
+    let error = |config: &str| match make_with_config("cartpole-balance", config) {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("{config} was accepted"),
+    };
+    assert!(error("shield = { kind = \"magic\" }").contains("magic"));
+    assert!(error("shield = { kind = \"cbf\", limits = { alpha = 1.0 } }").contains("no state `alpha`"));
+    assert!(error("shield = { kind = \"cbf\", alpha = -1.0 }").contains("alpha"));
+    assert!(error("shield = { kind = \"lqr\", level = 0.0 }").contains("> 0"));
+    assert!(error("shield = { kind = \"lqr\", intervention_penalty = -1.0 }").contains("≥ 0"));
+    assert!(error("shield = { kind = \"lqr\", colour = 1 }").contains("colour"));
+}
+
+#[test]
+fn training_logs_the_shields_interventions_per_episode() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../configs/cartpole-balance.td3.toml"
+    ))
+    .unwrap();
+    let mut table: toml::Table = text.parse().unwrap();
+    regulus::train::overrides::apply_override(&mut table, "env_config.shield.kind=\"lqr\"").unwrap();
+    let mut config = regulus::train::run::TrainConfig::from_toml(&toml::to_string(&table).unwrap()).unwrap();
+    config.loop_config.total_steps = 1_500;
+    config.loop_config.learning_starts = 500;
+    config.loop_config.eval_every = 0;
+    config.loop_config.checkpoint_every = 0;
+    let dir = std::env::temp_dir().join(format!("regulus-safety-train-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    regulus::train::run::start(&config, &dir, &mut |_| std::ops::ControlFlow::Continue(())).unwrap();
+    let episodes = std::fs::read_to_string(dir.join("episodes.csv")).unwrap();
+    let mut lines = episodes.lines();
+    assert_eq!(lines.next(), Some("step,episode,return,length,terminated,interventions"));
+    let counts: Vec<u64> = lines.map(|l| l.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert!(!counts.is_empty() && counts.iter().sum::<u64>() > 0, "{episodes}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

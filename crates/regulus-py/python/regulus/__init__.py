@@ -68,8 +68,11 @@ class RegulusEnv(gym.Env):
         return obs, {"state": np.asarray(self._env.state())}
 
     def step(self, action):
-        obs, reward, terminated, truncated, cost, elapsed = self._env.step(action)
+        obs, reward, terminated, truncated, cost, elapsed, shield = self._env.step(action)
         info = {"cost": cost, "elapsed_steps": elapsed, "state": np.asarray(self._env.state())}
+        if shield is not None:
+            corrected, magnitude, infeasible = shield
+            info["shield"] = {"corrected": corrected, "magnitude": magnitude, "infeasible": infeasible}
         return obs, float(reward), bool(terminated), bool(truncated), info
 
     @property

@@ -154,7 +154,7 @@ impl Env for PendulumV1 {
             reward: -cost,
             terminated: false,
             truncated: false,
-            info: Info { cost, elapsed_steps: self.elapsed, is_success: None },
+            info: Info { cost, elapsed_steps: self.elapsed, is_success: None, shield: None },
         })
     }
     fn observation(&self) -> &[f64] {
@@ -294,7 +294,7 @@ impl Env for CartPoleV1 {
             reward,
             terminated,
             truncated: false,
-            info: Info { cost: 0.0, elapsed_steps: self.elapsed, is_success: None },
+            info: Info { cost: 0.0, elapsed_steps: self.elapsed, is_success: None, shield: None },
         })
     }
     fn observation(&self) -> &[f64] {

@@ -60,6 +60,9 @@ pub struct Info {
     /// Whether the task's goal is reached (Gymnasium's and SB3's `is_success`), for tasks with
     /// a goal (robot navigation: arrival); `None` for the others.
     pub is_success: Option<bool>,
+    /// What a [`Shielded`](wrappers::Shielded) env's safety filter did to the last action;
+    /// `None` without a shield (and after a reset).
+    pub shield: Option<crate::control::safety::Correction>,
 }
 
 /// The result of one [`Env::step`].

@@ -39,13 +39,16 @@
 //! measure = ["x", "theta"]
 //! noise_std = [0.01]
 //! ```
-//! and `frame_stack = k` (a top-level key) makes the observation the last k of them.
+//! and `frame_stack = k` (a top-level key) makes the observation the last k of them;
+//! `shield = { kind = "cbf" | "lqr", ... }` puts a safety filter on the actions
+//! ([`ShieldConfig`](crate::control::safety::ShieldConfig)).
 
 use super::gym::{CartPoleV1, PendulumV1};
 use super::measurement::MeasurementConfig;
 use super::robot::RobotNav;
-use super::wrappers::{FrameStack, Measurement, TimeLimit};
+use super::wrappers::{FrameStack, Measurement, Shielded, TimeLimit};
 use super::{Env, EnvError, PlantEnv, Task};
+use crate::control::safety::ShieldConfig;
 use crate::plant::{
     CartPole, CartPoleParams, Furuta, FurutaParams, Integrator, Pendulum, PendulumParams, Plant,
 };
@@ -133,19 +136,26 @@ struct EnvConfig<P> {
     task: Option<TaskOverrides>,
     measurement: Option<MeasurementConfig>,
     frame_stack: Option<usize>,
+    shield: Option<ShieldConfig>,
 }
 
 impl<P> EnvConfig<P> {
-    /// The sensor-side settings, which every plant env applies alike.
+    /// The settings between the agent and the plant, which every plant env applies alike.
     fn observe(&mut self) -> Observe {
-        Observe { measurement: self.measurement.take(), frame_stack: self.frame_stack }
+        Observe {
+            measurement: self.measurement.take(),
+            frame_stack: self.frame_stack,
+            shield: self.shield.take(),
+        }
     }
 }
 
-/// What the agent observes: a sensor's reading instead of the state, and stacked frames.
+/// What stands between the agent and the plant: a safety filter on the actions, a sensor's
+/// reading instead of the state, and stacked frames.
 struct Observe {
     measurement: Option<MeasurementConfig>,
     frame_stack: Option<usize>,
+    shield: Option<ShieldConfig>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -278,6 +288,11 @@ fn build(
     overrides.unwrap_or_default().apply(&mut task);
     let mut env: Box<dyn Env> =
         Box::new(PlantEnv::new(id, plant, integrator.unwrap_or_default(), dt.unwrap_or(0.025), task)?);
+    if let Some(shield) = observe.shield {
+        let filter =
+            shield.build(env.as_ref()).map_err(|e| EnvError::InvalidConfig(format!("shield: {e}")))?;
+        env = Box::new(Shielded::new(env, filter, shield.intervention_penalty())?);
+    }
     if let Some(m) = observe.measurement {
         env = Box::new(Measurement::new(env, &m)?);
     }

@@ -272,7 +272,7 @@ impl Env for PlantEnv {
             reward: self.task.offset - cost,
             terminated,
             truncated: false,
-            info: Info { cost, elapsed_steps: self.elapsed, is_success: None },
+            info: Info { cost, elapsed_steps: self.elapsed, is_success: None, shield: None },
         })
     }
     fn observation(&self) -> &[f64] {

@@ -19,6 +19,7 @@ pub struct VecEnv {
     rewards: Vec<f64>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
+    corrected: Vec<bool>,
     ended: Vec<bool>,
 }
 
@@ -33,6 +34,8 @@ pub struct VecStep<'a> {
     pub terminated: &'a [bool],
     /// Truncated flags.
     pub truncated: &'a [bool],
+    /// Whether a safety filter corrected the copy's action ([`Info::shield`](super::Info)).
+    pub corrected: &'a [bool],
 }
 
 impl VecEnv {
@@ -57,6 +60,7 @@ impl VecEnv {
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
+            corrected: vec![false; n],
             ended: vec![false; n],
             envs,
         })
@@ -108,6 +112,7 @@ impl VecEnv {
             self.rewards[i] = step.reward;
             self.terminated[i] = step.terminated;
             self.truncated[i] = step.truncated;
+            self.corrected[i] = step.info.shield.is_some_and(|c| c.corrected);
             let row = i * d..(i + 1) * d;
             if step.terminated || step.truncated {
                 self.final_observations[row.clone()].copy_from_slice(step.obs);
@@ -124,6 +129,7 @@ impl VecEnv {
             rewards: &self.rewards,
             terminated: &self.terminated,
             truncated: &self.truncated,
+            corrected: &self.corrected,
         })
     }
 

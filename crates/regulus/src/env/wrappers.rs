@@ -4,6 +4,7 @@
 
 use super::measurement::{MeasurementConfig, MeasurementModel};
 use super::{Action, Env, EnvError, Info, ResetOptions, RunningMeanStd, Space, Step, Task};
+use crate::control::safety::SafetyFilter;
 use crate::plant::wrap_angle;
 use crate::plant::Plant;
 use rand::SeedableRng;
@@ -488,3 +489,85 @@ observation_wrapper!(FrameStack, measurement;
         &self.space
     }
 );
+
+/// A safety filter between the agent and the plant (the slides' "Safety"): every continuous
+/// action goes through the [`SafetyFilter`] with the raw plant state, in physical units, and
+/// the step's [`Info::shield`] says what it changed. The reward is the plant's, less
+/// `penalty` · |Δa| for a correction of Δa in the env's [-1, 1] units (0 by default: a
+/// correction is not punished unless asked).
+pub struct Shielded {
+    inner: Box<dyn Env>,
+    filter: Box<dyn SafetyFilter>,
+    limits: Vec<f64>,
+    penalty: f64,
+    proposed: Vec<f64>,
+    applied: Vec<f64>,
+}
+
+impl Shielded {
+    /// Wraps `inner`, which must be built on a plant and act in a `Box` space.
+    pub fn new(inner: Box<dyn Env>, filter: Box<dyn SafetyFilter>, penalty: f64) -> Result<Self, EnvError> {
+        let plant = inner.plant().ok_or_else(|| {
+            EnvError::InvalidConfig(format!("{} has no plant model; a shield needs one", inner.id()))
+        })?;
+        if !matches!(inner.action_space(), Space::Box { .. }) {
+            return Err(EnvError::InvalidConfig(format!(
+                "{} acts in a discrete space; a shield corrects continuous actions",
+                inner.id()
+            )));
+        }
+        if !(penalty.is_finite() && penalty >= 0.0) {
+            return Err(EnvError::InvalidConfig(format!(
+                "shield.intervention_penalty = {penalty} must be ≥ 0"
+            )));
+        }
+        let limits = plant.action_limits();
+        let m = limits.len();
+        Ok(Self { inner, filter, limits, penalty, proposed: vec![0.0; m], applied: vec![0.0; m] })
+    }
+
+    /// The filter's name.
+    pub fn filter_name(&self) -> String {
+        self.filter.name()
+    }
+}
+
+impl Env for Shielded {
+    delegate!(common, action_space, observation, max_episode_steps, reward_bound);
+    fn reset(&mut self, seed: Option<u64>, options: &ResetOptions) -> Result<(&[f64], Info), EnvError> {
+        self.inner.reset(seed, options)
+    }
+    fn step(&mut self, action: Action<'_>) -> Result<Step<'_>, EnvError> {
+        let Action::Continuous(a) = action else {
+            return Err(EnvError::InvalidAction("a shielded env takes continuous actions".into()));
+        };
+        if a.len() != self.limits.len() {
+            return Err(EnvError::InvalidAction(format!(
+                "the action has {} values, the env takes {}",
+                a.len(),
+                self.limits.len()
+            )));
+        }
+        for ((p, a), l) in self.proposed.iter_mut().zip(a).zip(&self.limits) {
+            *p = a.clamp(-1.0, 1.0) * l;
+        }
+        let correction = self.filter.filter(self.inner.state(), &self.proposed, &mut self.applied);
+        let mut change = 0.0;
+        for (u, l) in self.applied.iter_mut().zip(&self.limits) {
+            *u /= l;
+        }
+        for (j, a) in a.iter().enumerate() {
+            change += (self.applied[j] - a.clamp(-1.0, 1.0)).abs();
+        }
+        let applied = std::mem::take(&mut self.applied);
+        let result = self
+            .inner
+            .step(Action::Continuous(&applied))
+            .map(|s| (s.reward, s.terminated, s.truncated, s.info));
+        self.applied = applied;
+        let (reward, terminated, truncated, mut info) = result?;
+        info.shield = Some(correction);
+        let reward = if correction.corrected { reward - self.penalty * change } else { reward };
+        Ok(Step { obs: self.inner.observation(), reward, terminated, truncated, info })
+    }
+}

@@ -126,7 +126,7 @@ impl Env for MdpEnv {
             reward,
             terminated,
             truncated: !terminated && self.elapsed >= self.max_steps,
-            info: Info { cost: -reward, elapsed_steps: self.elapsed, is_success: None },
+            info: Info { cost: -reward, elapsed_steps: self.elapsed, is_success: None, shield: None },
         })
     }
     fn observation(&self) -> &[f64] {

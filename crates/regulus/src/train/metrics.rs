@@ -21,8 +21,11 @@ pub struct EpisodeRecord {
     pub episode_return: f64,
     /// Steps.
     pub length: u64,
-    /// Ended by termination (else truncation).
+    /// Ended by termination (else truncation): for the balance tasks, a constraint violated
+    /// (the cart off its track, the pole fallen).
     pub terminated: bool,
+    /// Steps whose action a safety filter corrected (0 without a shield).
+    pub interventions: u64,
 }
 
 /// Update metrics, averaged over a window of updates.
@@ -98,7 +101,7 @@ pub struct MetricsLog {
     warnings: BufWriter<File>,
 }
 
-const EPISODES: (&str, &str) = ("episodes.csv", "step,episode,return,length,terminated");
+const EPISODES: (&str, &str) = ("episodes.csv", "step,episode,return,length,terminated,interventions");
 // New columns go last, so readers by position keep working; rows of a run resumed from before
 // a column existed are padded with NaN, so that every cell still parses as a number.
 const UPDATES: (&str, &str) = ("updates.csv", "step,updates,loss,actor_loss,mean_q,grad_norm,mean_q2");
@@ -144,8 +147,12 @@ impl MetricsLog {
 
     /// Appends an episode row.
     pub fn episode(&mut self, r: &EpisodeRecord) -> Result<(), TrainError> {
-        writeln!(self.episodes, "{},{},{},{},{}", r.step, r.episode, r.episode_return, r.length, r.terminated)
-            .map_err(io_err("writing episodes.csv"))
+        writeln!(
+            self.episodes,
+            "{},{},{},{},{},{}",
+            r.step, r.episode, r.episode_return, r.length, r.terminated, r.interventions
+        )
+        .map_err(io_err("writing episodes.csv"))
     }
 
     /// Appends an update row.

@@ -67,11 +67,11 @@ pub fn train(
     let mut episode = Episode { seed: 0, actions: Vec::new() };
     // Whether an episode has been reset and not yet finished: what a checkpoint must replay.
     let mut episode_open = true;
-    let (mut episode_return, mut episode_len) = match state.open_episode.take() {
+    let (mut episode_return, mut episode_len, mut interventions) = match state.open_episode.take() {
         Some(open) => continue_episode(env, &space, &open, &mut episode, &mut obs)?,
         None => {
             reset(env, agent, state, &mut obs, &mut episode)?;
-            (0.0, 0)
+            (0.0, 0, 0)
         }
     };
     let mut next_obs = obs.clone();
@@ -93,6 +93,7 @@ pub fn train(
         copy_f32(step.obs, &mut next_obs);
         copy_f32(&action, &mut action_f32);
         let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
+        interventions += u64::from(step.info.shield.is_some_and(|c| c.corrected));
         replay.push(&obs, &action_f32, reward as f32, &next_obs, terminated);
         state.step += 1;
         since_checkpoint += 1;
@@ -124,6 +125,7 @@ pub fn train(
                 episode_return,
                 length: episode_len,
                 terminated,
+                interventions,
             };
             log.as_mut().map(|l| l.episode(&record)).transpose()?;
             if progress(&shared::progress(config, state, start_step, episode_return)).is_break() {
@@ -132,7 +134,7 @@ pub fn train(
                 interrupted = true;
                 break;
             }
-            (episode_return, episode_len) = (0.0, 0);
+            (episode_return, episode_len, interventions) = (0.0, 0, 0);
             // Checkpoint at the boundary, before the next reset draws from the generator.
             if let Some(dir) =
                 run.filter(|_| config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every)
@@ -200,14 +202,15 @@ fn reset(
 
 /// Rebuilds the env's state in the episode a checkpoint stopped in: the same reset, then the
 /// same actions. The agent's own per-episode state (exploration noise) came with its
-/// checkpoint, so it is not restarted. Returns the episode's return and length so far.
+/// checkpoint, so it is not restarted. Returns the episode's return, length and shield
+/// interventions so far.
 fn continue_episode(
     env: &mut dyn Env,
     space: &crate::env::Space,
     open: &OpenEpisode,
     episode: &mut Episode,
     obs: &mut Vec<f32>,
-) -> Result<(f64, u64), TrainError> {
+) -> Result<(f64, u64, u64), TrainError> {
     let dim = space.dim();
     if dim == 0 || !open.actions.len().is_multiple_of(dim) {
         return Err(TrainError::Config(format!(
@@ -221,8 +224,10 @@ fn continue_episode(
     let (first, _) = env.reset(Some(open.seed), &ResetOptions::default())?;
     obs.clear();
     obs.extend(first.iter().map(|&v| v as f32));
+    let mut interventions = 0;
     for action in episode.actions.chunks_exact(dim) {
         let step = env.step(to_env_action(space, action))?;
+        interventions += u64::from(step.info.shield.is_some_and(|c| c.corrected));
         if step.terminated || step.truncated {
             return Err(TrainError::Config(
                 "the checkpoint's open episode ends before its last action: the env does not replay as it ran (another env config?)".into(),
@@ -230,7 +235,7 @@ fn continue_episode(
         }
         copy_f32(step.obs, obs);
     }
-    Ok((f64::from_bits(open.return_bits), (episode.actions.len() / dim) as u64))
+    Ok((f64::from_bits(open.return_bits), (episode.actions.len() / dim) as u64, interventions))
 }
 
 fn copy_f32(from: &[f64], to: &mut [f32]) {

@@ -216,6 +216,7 @@ struct Collector {
     final_obs: Vec<f32>,
     episode_returns: Vec<f64>,
     episode_lens: Vec<u64>,
+    episode_interventions: Vec<u64>,
     spare_actions: Vec<Action<'static>>,
     /// Return of the last episode that ended (NaN before the first).
     last_return: f64,
@@ -248,6 +249,7 @@ impl Collector {
             final_obs: vec![0.0; od],
             episode_returns: vec![0.0; n],
             episode_lens: vec![0; n],
+            episode_interventions: vec![0; n],
             spare_actions: Vec::with_capacity(n),
             last_return: f64::NAN,
         }
@@ -265,6 +267,7 @@ impl Collector {
         agent.on_restart();
         self.episode_returns.fill(0.0);
         self.episode_lens.fill(0);
+        self.episode_interventions.fill(0);
         Ok(())
     }
 
@@ -301,6 +304,9 @@ impl Collector {
             self.raw_rewards.copy_from_slice(step.rewards);
             self.terminated.copy_from_slice(step.terminated);
             self.truncated.copy_from_slice(step.truncated);
+            for (count, corrected) in self.episode_interventions.iter_mut().zip(step.corrected) {
+                *count += u64::from(*corrected);
+            }
             self.spare_actions = recycle(refs);
             // The observation statistics see the new observations before anything is
             // normalized with them (SB3's VecNormalize).
@@ -337,10 +343,12 @@ impl Collector {
                         episode_return: self.episode_returns[i],
                         length: self.episode_lens[i],
                         terminated: self.terminated[i],
+                        interventions: self.episode_interventions[i],
                     };
                     log.as_deref_mut().map(|l| l.episode(&record)).transpose()?;
                     self.episode_returns[i] = 0.0;
                     self.episode_lens[i] = 0;
+                    self.episode_interventions[i] = 0;
                 }
             }
         }

@@ -13,10 +13,12 @@
 
 mod barrier;
 mod cbf;
+mod config;
 mod shield;
 
 pub use barrier::Barrier;
 pub use cbf::{CbfFilter, Validity};
+pub use config::ShieldConfig;
 pub use shield::{LqrShield, ShieldLevel};
 
 use thiserror::Error;

@@ -709,6 +709,7 @@ impl Env for RobotNav {
                 cost,
                 elapsed_steps: self.elapsed,
                 is_success: Some(self.outcome == Outcome::Arrived),
+                shield: None,
             },
         })
     }
