@@ -26,7 +26,7 @@ pub struct ReproduceArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, comparison, pg,
-    /// sensor-noise); with --resume into one directory, the studies add up to the whole report
+    /// sensor-noise, safety); with --resume into one directory, the studies add up to the whole report
     /// [default: all].
     #[arg(long, value_name = "STUDY[,STUDY]")]
     only: Option<String>,

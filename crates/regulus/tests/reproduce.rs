@@ -46,6 +46,7 @@ fn tiny() -> Budget {
             batches: 4,
             episodes_per_batch: 2,
         },
+        safety_agents: vec!["td3".into()],
     }
 }
 
@@ -94,11 +95,12 @@ fn every_study_that_trains_runs_every_seed() {
         }
     }
     // 12 balance pairs, 3 swing-ups, 9 comparison pairs, less the 3 pairs they share, the
-    // policy-gradient study's 5 learners and the sensor-noise study's 2 plants × 4 noise
-    // levels, 2 seeds.
-    assert_eq!(n, 2 * (12 + 3 + 9 - 3 + 5 + 8));
-    // --full uses five seeds.
-    assert_eq!(plan::jobs(&Budget::full(), &Study::ALL, 0, &no_preset).len(), 5 * 34);
+    // policy-gradient study's 5 learners, the sensor-noise study's 2 plants × 4 noise levels and
+    // the safety study's 2 plants × 2 shields for TD3 (its unshielded runs are the balance
+    // pairs'), 2 seeds.
+    assert_eq!(n, 2 * (12 + 3 + 9 - 3 + 5 + 8 + 4));
+    // --full uses five seeds, and the safety study also shields SAC.
+    assert_eq!(plan::jobs(&Budget::full(), &Study::ALL, 0, &no_preset).len(), 5 * (34 + 8));
     let only = plan::jobs(&tiny(), &[Study::Swingup], 0, &no_preset);
     assert_eq!(only.len(), 6, "the swing-ups alone: 3 envs × 2 seeds");
     assert!(plan::jobs(&tiny(), &[Study::DpVsDqn], 0, &no_preset).is_empty());
@@ -211,7 +213,8 @@ fn study_names_parse_and_unknown_ones_are_named() {
     assert_eq!(Study::parse_list("dp-vs-dqn").unwrap(), vec![Study::DpVsDqn]);
     assert_eq!(Study::parse_list("pg").unwrap(), vec![Study::PolicyGradients]);
     assert_eq!(Study::parse_list("pg,roa").unwrap(), vec![Study::Roa, Study::PolicyGradients]);
-    assert_eq!(Study::ALL.last(), Some(&Study::SensorNoise), "the report's last section");
+    assert_eq!(Study::ALL.last(), Some(&Study::Safety), "the report's last section");
+    assert_eq!(Study::parse_list("safety").unwrap(), vec![Study::Safety]);
     assert_eq!(Study::parse_list("sensor-noise").unwrap(), vec![Study::SensorNoise]);
     let err = Study::parse_list("roa,hybrid").unwrap_err();
     assert!(err.contains("`hybrid`") && err.contains("comparison") && err.contains("pg"), "{err}");
@@ -237,6 +240,7 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "### The variance of the gradient estimate for the six choices of Ψ",
         "## 7. Control under sensor noise",
         "TD3 against the LQG",
+        "## 8. Safe exploration",
     ] {
         assert!(report.contains(heading), "REPORT.md lacks {heading}");
     }
@@ -247,7 +251,15 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         assert!(report.contains(&fig.file), "REPORT.md does not show {}", fig.file);
         assert!(fig.panels.iter().all(|p| !p.curves.is_empty()), "{} has an empty panel", fig.file);
     }
-    assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3 + 1 + 2);
+    assert_eq!(ra.figures.len(), 3 + 2 + 3 + 1 + 3 + 1 + 2 + 2);
+    // The safety study: TD3 without a shield, with the CBF and with the LQR shield, per plant.
+    let safety = read(&a.join("data/safety_cartpole-balance.csv"));
+    assert_eq!(safety.lines().count(), 1 + 3 * 2, "{safety}");
+    assert!(safety.lines().any(|l| l.starts_with("TD3,LQR shield,1,")), "{safety}");
+    for id in ["safety-cartpole-balance-td3", "safety-furuta-balance-td3"] {
+        let f = ra.findings.iter().find(|f| f.id == id).unwrap_or_else(|| panic!("no finding {id}"));
+        assert_eq!(f.claims.len(), 2, "one claim per shield");
+    }
     // The sensor-noise study: five controllers at four noise levels over both seeds, per plant.
     let sensor = read(&a.join("data/sensor_furuta-balance.csv"));
     assert_eq!(sensor.lines().count(), 1 + 5 * 4 * 2, "{sensor}");
@@ -308,6 +320,7 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "pg_cartpole_curves.csv",
         "pg_gradient_variance.csv",
         "sensor_cartpole-balance.csv",
+        "safety_furuta-balance.csv",
     ] {
         assert_eq!(read(&a.join("data").join(name)), read(&b.join("data").join(name)), "{name} differs");
     }

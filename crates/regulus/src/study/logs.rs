@@ -93,3 +93,19 @@ pub fn mean_q_per_episode(run: &Path) -> Result<Vec<(f64, f64)>, StudyError> {
     }
     Ok(out)
 }
+
+/// Per training episode of a run: (env step at its end, terminated, shield interventions).
+/// A run logged before the `interventions` column existed reads 0 there.
+pub fn episode_safety(run: &Path) -> Result<Vec<(f64, bool, f64)>, StudyError> {
+    let path = run.join("episodes.csv");
+    let (header, rows) = read_rows(&path)?;
+    let (s, t) = (column(&header, "step", &path)?, column(&header, "terminated", &path)?);
+    let i = header.iter().position(|h| h == "interventions");
+    Ok(rows
+        .iter()
+        .map(|row| {
+            let interventions = i.and_then(|i| row.get(i)).copied().filter(|v| v.is_finite()).unwrap_or(0.0);
+            (row[s], row[t] != 0.0, interventions)
+        })
+        .collect())
+}

@@ -14,7 +14,7 @@
 //! ```
 //!
 //! One file per study (`roa`, `stability`, `swingup`, `dp_vs_dqn`, `comparison`,
-//! `policy_gradients`, `sensor_noise`) holds its
+//! `policy_gradients`, `sensor_noise`, `safety`) holds its
 //! measurement, tables, figures, findings and report section; `plan` says what to train,
 //! `estimate` how long it takes, `runner` trains it.
 
@@ -28,6 +28,7 @@ pub mod report;
 pub mod results;
 pub mod roa;
 pub mod runner;
+pub mod safety;
 pub mod sensor_noise;
 pub mod stability;
 pub mod swingup;
@@ -270,5 +271,6 @@ fn measure(
     let pg =
         if study(Study::PolicyGradients) { Some(policy_gradients::run(runs, budget, &seeds)?) } else { None };
     let sensor = if study(Study::SensorNoise) { Some(sensor_noise::run(runs, &seeds)?) } else { None };
-    Ok(Results { budget: budget.clone(), seeds, roa, stability, swingup, dp, comparison, pg, sensor })
+    let safety = if study(Study::Safety) { Some(safety::run(runs, budget, &seeds)?) } else { None };
+    Ok(Results { budget: budget.clone(), seeds, roa, stability, swingup, dp, comparison, pg, sensor, safety })
 }

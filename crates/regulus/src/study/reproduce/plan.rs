@@ -80,6 +80,41 @@ pub const SENSOR_RUNS: [StudyRun; 8] = [
     sensor_run!("furuta-balance", r#"["phi", "theta"]"#, "0.1"),
 ];
 
+/// The plants of the safe-exploration study (the slides' "Safety").
+pub const SAFETY_ENVS: [&str; 2] = ["cartpole-balance", "furuta-balance"];
+/// The agents it can train; [`Budget::safety_agents`] picks those a scale trains.
+pub const SAFETY_AGENTS: [&str; 2] = ["td3", "sac"];
+/// The CBF filter on the cart-pole's constraints: the track (|x| ≤ 4.5 m, inside its 5 m end)
+/// and the pole (|θ| ≤ 1.2 rad, 69°, above the ±45° starts and below the fall at 90°).
+pub const CARTPOLE_CBF: Variant = Variant {
+    name: "cbf",
+    overrides: &[
+        "env_config.shield.kind=\"cbf\"",
+        "env_config.shield.limits.x=4.5",
+        "env_config.shield.limits.theta=1.2",
+    ],
+};
+/// The CBF filter on the Furuta pendulum's one constraint, the pole (|θ| ≤ 1.2 rad).
+pub const FURUTA_CBF: Variant = Variant {
+    name: "cbf",
+    overrides: &["env_config.shield.kind=\"cbf\"", "env_config.shield.limits.theta=1.2"],
+};
+/// The LQR fallback shield on its verified set.
+pub const LQR_SHIELD: Variant =
+    Variant { name: "lqr-shield", overrides: &["env_config.shield.kind=\"lqr\""] };
+
+/// The runs of the safe-exploration study for `agent` on `env`: without a shield (the
+/// preset, which the region-of-attraction study trains too), with the CBF filter and with the
+/// LQR shield.
+pub fn safety_runs(env: &'static str, agent: &'static str) -> [StudyRun; 3] {
+    let cbf = if env == "furuta-balance" { FURUTA_CBF } else { CARTPOLE_CBF };
+    [
+        StudyRun::preset(env, agent),
+        StudyRun::variant(env, agent, cbf),
+        StudyRun::variant(env, agent, LQR_SHIELD),
+    ]
+}
+
 /// One study of a reproduction (`--only` names them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -103,11 +138,14 @@ pub enum Study {
     /// readings, the LQG and TD3 on frame-stacked readings, on the cart-pole and the Furuta
     /// pendulum.
     SensorNoise,
+    /// Safe exploration (the slides' "Safety"): TD3 (and SAC at full scale) trained without a
+    /// shield, with the CBF filter and with the LQR shield.
+    Safety,
 }
 
 impl Study {
     /// Every study, in the report's order.
-    pub const ALL: [Study; 7] = [
+    pub const ALL: [Study; 8] = [
         Study::Roa,
         Study::Stability,
         Study::Swingup,
@@ -115,6 +153,7 @@ impl Study {
         Study::Comparison,
         Study::PolicyGradients,
         Study::SensorNoise,
+        Study::Safety,
     ];
 
     /// The name `--only` takes.
@@ -127,6 +166,7 @@ impl Study {
             Study::Comparison => "comparison",
             Study::PolicyGradients => "pg",
             Study::SensorNoise => "sensor-noise",
+            Study::Safety => "safety",
         }
     }
 
@@ -246,6 +286,8 @@ pub struct Budget {
     pub swingup_episodes: usize,
     /// The policy-gradient study's measurement of the gradient's variance.
     pub gradient: GradientBudget,
+    /// The agents the safe-exploration study trains.
+    pub safety_agents: Vec<String>,
 }
 
 impl Budget {
@@ -256,9 +298,10 @@ impl Budget {
     /// 100k steps: a run takes about 20 s); the five CartPole-v1 learners of the policy-gradient
     /// study at 100k steps with 20 evaluations (their presets: 500k, PPO's 100k), where every one
     /// of them has learned or stalled on the presets' own curves (the rest of a 500k run stays
-    /// at 500), about 9 s of one core per seed for all five. Findings about what training
-    /// achieves that these budgets do not show come out "inconclusive at quick scale"
-    /// ([`Budget::shortens`]), not "disagrees".
+    /// at 500), about 9 s of one core per seed for all five; the safe-exploration study with
+    /// TD3 only (SAC's shielded runs at `--full`). Findings about what training achieves that
+    /// these budgets do not show come out "inconclusive at quick scale" ([`Budget::shortens`]),
+    /// not "disagrees".
     pub fn quick() -> Self {
         let small: &[usize] = &[64, 64];
         let wide: &[usize] = &[128, 128];
@@ -283,6 +326,7 @@ impl Budget {
             success_episodes: 50,
             swingup_episodes: 5,
             gradient: GradientBudget::standard(100),
+            safety_agents: vec!["td3".into()],
         }
     }
 
@@ -301,6 +345,7 @@ impl Budget {
             success_episodes: 100,
             swingup_episodes: 10,
             gradient: GradientBudget::standard(200),
+            safety_agents: SAFETY_AGENTS.iter().map(|a| a.to_string()).collect(),
         }
     }
 
@@ -499,6 +544,13 @@ pub fn study_runs(study: Study) -> Vec<StudyRun> {
         }
         Study::PolicyGradients => runs.extend(PG_RUNS),
         Study::SensorNoise => runs.extend(SENSOR_RUNS),
+        Study::Safety => {
+            for env in SAFETY_ENVS {
+                for agent in SAFETY_AGENTS {
+                    runs.extend(safety_runs(env, agent));
+                }
+            }
+        }
     }
     runs
 }
@@ -515,6 +567,9 @@ pub fn jobs(
     for &study in studies {
         for run in study_runs(study) {
             let (env, agent) = (run.env, run.agent);
+            if study == Study::Safety && !budget.safety_agents.iter().any(|a| a == agent) {
+                continue;
+            }
             for seed in budget.seed_range(first_seed) {
                 let name = run.job_name(seed);
                 if let Some(job) = jobs.iter_mut().find(|j| j.name == name) {

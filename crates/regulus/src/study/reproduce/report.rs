@@ -4,7 +4,7 @@
 use super::finding::Finding;
 use super::plan::{Study, BALANCE_AGENTS};
 use super::results::Results;
-use super::{comparison, dp_vs_dqn, label, policy_gradients, roa, sensor_noise, stability, swingup};
+use super::{comparison, dp_vs_dqn, label, policy_gradients, roa, safety, sensor_noise, stability, swingup};
 use crate::study::verdict::Verdict;
 use std::fmt::Write as _;
 
@@ -111,11 +111,14 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
     if let Some(sensor) = &results.sensor {
         sensor_noise::section(&mut s, sensor, b, findings);
     }
+    if let Some(st) = &results.safety {
+        safety::section(&mut s, st, b, findings);
+    }
     let _ = writeln!(
         s,
         "## Reproducing\n\n`regulus reproduce --{} --seed {} --out DIR` trains every run above ({} on the balance envs, \
          TD3 on the swing-ups, the comparison's agents, the policy-gradient study's CartPole-v1 learners, the \
-         sensor-noise study's TD3 on noisy readings, each over the seeds) and writes this report; `--only \
+         sensor-noise study's TD3 on noisy readings, the safe-exploration study's shielded runs, each over the seeds) and writes this report; `--only \
          STUDY[,STUDY]` runs a subset, `--resume` reuses the runs in DIR, and `--plan` prints the jobs and their \
          estimated time without running them.\n",
         b.name,

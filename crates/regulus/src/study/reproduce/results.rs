@@ -7,6 +7,7 @@ use super::finding::Finding;
 use super::plan::{Budget, Study};
 use super::policy_gradients::{self, PolicyGradients};
 use super::roa::{self, RegionOfAttraction, FAR_DEG, NEAR_DEG};
+use super::safety::{self, SafetyStudy};
 use super::sensor_noise::{self, SensorNoise};
 use super::stability::{self, QTraces};
 use super::swingup::{self, SwingUps};
@@ -36,6 +37,8 @@ pub struct Results {
     pub pg: Option<PolicyGradients>,
     /// The sensor-noise study, per plant.
     pub sensor: Option<Vec<SensorNoise>>,
+    /// The safe-exploration study, per plant.
+    pub safety: Option<Vec<SafetyStudy>>,
 }
 
 impl Results {
@@ -49,6 +52,7 @@ impl Results {
             (Study::Comparison, self.comparison.is_some()),
             (Study::PolicyGradients, self.pg.is_some()),
             (Study::SensorNoise, self.sensor.is_some()),
+            (Study::Safety, self.safety.is_some()),
         ];
         present.iter().filter(|p| p.1).map(|p| p.0).collect()
     }
@@ -63,6 +67,7 @@ impl Results {
         t.extend(self.comparison.as_deref().map(comparison::tables).unwrap_or_default());
         t.extend(self.pg.as_ref().map(policy_gradients::tables).unwrap_or_default());
         t.extend(self.sensor.as_deref().map(sensor_noise::tables).unwrap_or_default());
+        t.extend(self.safety.as_deref().map(safety::tables).unwrap_or_default());
         t
     }
 
@@ -76,6 +81,7 @@ impl Results {
         f.extend(self.comparison.as_deref().map(comparison::figures).unwrap_or_default());
         f.extend(self.pg.as_ref().map(policy_gradients::figures).unwrap_or_default());
         f.extend(self.sensor.as_deref().map(sensor_noise::figures).unwrap_or_default());
+        f.extend(self.safety.as_deref().map(safety::figures).unwrap_or_default());
         f
     }
 
@@ -89,6 +95,7 @@ impl Results {
         f.extend(self.dp.as_ref().map(dp_vs_dqn::findings).unwrap_or_default());
         f.extend(self.pg.as_ref().map(policy_gradients::findings).unwrap_or_default());
         f.extend(self.sensor.as_deref().map(sensor_noise::findings).unwrap_or_default());
+        f.extend(self.safety.as_deref().map(safety::findings).unwrap_or_default());
         f
     }
 
@@ -164,6 +171,7 @@ impl Results {
             "comparison": comparison,
             "policy_gradients": pg,
             "sensor_noise": self.sensor,
+            "safety": self.safety,
         })
     }
 }
