@@ -47,6 +47,7 @@ fn tiny() -> Budget {
             episodes_per_batch: 2,
         },
         safety_agents: vec!["td3".into()],
+        sensor_rl_noise: vec![0.0, 0.01, 0.05, 0.1],
     }
 }
 
@@ -180,6 +181,22 @@ fn the_first_seed_shifts_every_run() {
         vec![7, 8],
         "the seeds the studies read"
     );
+}
+
+#[test]
+fn quick_trains_the_sensor_noise_studys_td3_at_two_noise_levels_and_full_at_all() {
+    let names = |b: &Budget| -> Vec<String> {
+        plan::jobs(b, &[Study::SensorNoise], 0, &no_preset)
+            .into_iter()
+            .filter(|j| j.seed == 0)
+            .map(|j| j.name)
+            .collect()
+    };
+    let quick = names(&Budget::quick());
+    assert_eq!(quick.len(), 4, "{quick:?}");
+    assert!(quick.contains(&"furuta-balance.td3-sensor-0.05.s0".to_string()), "{quick:?}");
+    assert!(!quick.contains(&"cartpole-balance.td3-sensor-0.01.s0".to_string()), "{quick:?}");
+    assert_eq!(names(&Budget::full()).len(), 8);
 }
 
 #[test]

@@ -270,7 +270,8 @@ fn measure(
         if study(Study::Comparison) { Some(comparison::run(runs, budget, &seeds)?) } else { None };
     let pg =
         if study(Study::PolicyGradients) { Some(policy_gradients::run(runs, budget, &seeds)?) } else { None };
-    let sensor = if study(Study::SensorNoise) { Some(sensor_noise::run(runs, &seeds)?) } else { None };
+    let sensor =
+        if study(Study::SensorNoise) { Some(sensor_noise::run(runs, budget, &seeds)?) } else { None };
     let safety = if study(Study::Safety) { Some(safety::run(runs, budget, &seeds)?) } else { None };
     Ok(Results { budget: budget.clone(), seeds, roa, stability, swingup, dp, comparison, pg, sensor, safety })
 }

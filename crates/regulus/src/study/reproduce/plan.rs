@@ -288,6 +288,9 @@ pub struct Budget {
     pub gradient: GradientBudget,
     /// The agents the safe-exploration study trains.
     pub safety_agents: Vec<String>,
+    /// The noise levels (of [`SENSOR_NOISE`]) at which the sensor-noise study trains TD3; the
+    /// controllers that do not learn are scored at every level.
+    pub sensor_rl_noise: Vec<f64>,
 }
 
 impl Budget {
@@ -298,8 +301,9 @@ impl Budget {
     /// 100k steps: a run takes about 20 s); the five CartPole-v1 learners of the policy-gradient
     /// study at 100k steps with 20 evaluations (their presets: 500k, PPO's 100k), where every one
     /// of them has learned or stalled on the presets' own curves (the rest of a 500k run stays
-    /// at 500), about 9 s of one core per seed for all five; the safe-exploration study with
-    /// TD3 only (SAC's shielded runs at `--full`). Findings about what training achieves that
+    /// at 500), about 9 s of one core per seed for all five; the sensor-noise study's TD3 at
+    /// σ = 0 and 0.05 only; the safe-exploration study with TD3 only (SAC's shielded runs at
+    /// `--full`). Findings about what training achieves that
     /// these budgets do not show come out "inconclusive at quick scale" ([`Budget::shortens`]),
     /// not "disagrees".
     pub fn quick() -> Self {
@@ -327,6 +331,7 @@ impl Budget {
             swingup_episodes: 5,
             gradient: GradientBudget::standard(100),
             safety_agents: vec!["td3".into()],
+            sensor_rl_noise: vec![0.0, 0.05],
         }
     }
 
@@ -346,6 +351,7 @@ impl Budget {
             swingup_episodes: 10,
             gradient: GradientBudget::standard(200),
             safety_agents: SAFETY_AGENTS.iter().map(|a| a.to_string()).collect(),
+            sensor_rl_noise: SENSOR_NOISE.to_vec(),
         }
     }
 
@@ -378,6 +384,19 @@ impl Budget {
             return None;
         }
         Some(format!("--{} trains {env} with {} instead of its preset (--full)", self.name, what.join(", ")))
+    }
+
+    /// Whether this budget trains `run` for `study`: every run, except the safe-exploration
+    /// study's agents and the sensor-noise study's noise levels that it leaves out.
+    pub fn trains(&self, study: Study, run: &StudyRun) -> bool {
+        match study {
+            Study::Safety => self.safety_agents.iter().any(|a| a == run.agent),
+            Study::SensorNoise => SENSOR_RUNS
+                .iter()
+                .position(|r| r == run)
+                .is_none_or(|i| self.sensor_rl_noise.contains(&SENSOR_NOISE[i % SENSOR_NOISE.len()])),
+            _ => true,
+        }
     }
 
     /// The seeds of a reproduction that starts at `first`.
@@ -567,7 +586,7 @@ pub fn jobs(
     for &study in studies {
         for run in study_runs(study) {
             let (env, agent) = (run.env, run.agent);
-            if study == Study::Safety && !budget.safety_agents.iter().any(|a| a == agent) {
+            if !budget.trains(study, &run) {
                 continue;
             }
             for seed in budget.seed_range(first_seed) {

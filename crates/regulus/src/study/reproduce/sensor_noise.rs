@@ -18,7 +18,7 @@
 
 use super::cell_list;
 use super::finding::Finding;
-use super::plan::{Budget, SENSOR_ENVS, SENSOR_FRAMES, SENSOR_NOISE, SENSOR_RUNS};
+use super::plan::{Budget, Study, SENSOR_ENVS, SENSOR_FRAMES, SENSOR_NOISE, SENSOR_RUNS};
 use crate::control::hybrid::LinearityFactor;
 use crate::control::lqr::{Design, LqrPolicy};
 use crate::control::{FiniteDifferenceLqr, LqgPolicy, LqgSettings};
@@ -116,7 +116,7 @@ fn score(env: &mut dyn Env, policy: &mut dyn Policy, seed: u64) -> Result<(f64, 
 
 /// Scores every controller on both plants at every σ for every seed (in parallel on the
 /// current rayon pool); TD3 from the runs `<env>.td3-sensor-<σ>.s<seed>` under `runs`.
-pub fn run(runs: &Path, seeds: &[u64]) -> Result<Vec<SensorNoise>, StudyError> {
+pub fn run(runs: &Path, budget: &Budget, seeds: &[u64]) -> Result<Vec<SensorNoise>, StudyError> {
     SENSOR_ENVS
         .iter()
         .enumerate()
@@ -143,8 +143,12 @@ pub fn run(runs: &Path, seeds: &[u64]) -> Result<Vec<SensorNoise>, StudyError> {
                         out.push(score(env.as_mut(), policy, seed)?);
                     }
                     let run = SENSOR_RUNS[p * SENSOR_NOISE.len() + k];
-                    let mut trained = load_policy(&runs.join(run.job_name(seed)))?;
-                    out.push(score(trained.env.as_mut(), trained.policy.as_mut(), seed)?);
+                    if budget.trains(Study::SensorNoise, &run) {
+                        let mut trained = load_policy(&runs.join(run.job_name(seed)))?;
+                        out.push(score(trained.env.as_mut(), trained.policy.as_mut(), seed)?);
+                    } else {
+                        out.push((f64::NAN, f64::NAN));
+                    }
                     Ok(out)
                 })
                 .collect::<Result<Vec<Vec<(f64, f64)>>, StudyError>>()?;
@@ -182,6 +186,9 @@ pub fn tables(studies: &[SensorNoise]) -> Vec<(String, String)> {
             for c in &st.controllers {
                 for (k, sigma) in st.sigmas.iter().enumerate() {
                     for (i, seed) in st.seeds.iter().enumerate() {
+                        if c.cost[k][i].is_nan() {
+                            continue; // not trained at this scale
+                        }
                         let _ =
                             writeln!(s, "{sigma},{},{seed},{},{}", c.label, c.cost[k][i], c.balanced[k][i]);
                     }
@@ -197,7 +204,10 @@ fn curves_of(st: &SensorNoise, values: impl Fn(&ControllerScores) -> &Vec<Vec<f6
         .iter()
         .map(|c| {
             let per_seed: Vec<Vec<(f64, f64)>> = (0..st.seeds.len())
-                .map(|i| st.sigmas.iter().enumerate().map(|(k, s)| (*s, values(c)[k][i])).collect())
+                .map(|i| {
+                    let points = st.sigmas.iter().enumerate().map(|(k, s)| (*s, values(c)[k][i]));
+                    points.filter(|p| !p.1.is_nan()).collect()
+                })
                 .collect();
             Curve::banded(&c.label, &per_seed)
         })
@@ -295,18 +305,19 @@ pub fn section(s: &mut String, studies: &[SensorNoise], budget: &Budget, finding
          readings with the env's own linear model, Rn = σ² and an input disturbance of 5 % of the actuator's limit, \
          then the LQR on its estimate), the same with an extended Kalman filter (it predicts with the nonlinear \
          plant and its Jacobian at the estimate; the regulator is still the LQR), and TD3 trained on the readings with {SENSOR_FRAMES} frames stacked (runs \
-         `<env>.td3-sensor-<σ>.s*`, the TD3 preset{}). J = offset · horizon − total reward: Σ L(x, u) for an episode that \
+         `<env>.td3-sensor-<σ>.s*`, the TD3 preset{}; at σ ∈ {{{}}}). J = offset · horizon − total reward: Σ L(x, u) for an episode that \
          runs its horizon, with the offset charged for every step a fallen pole lost; balanced: the whole horizon ran \
          and |θ| ≤ 0.2 rad over its last tenth. Each cell is the mean over seeds [95 % interval] of the per-seed mean \
          over the six starts.\n",
         budget.seeds,
-        if shortened.is_empty() { String::new() } else { format!("; {}", shortened.join("; ")) }
+        if shortened.is_empty() { String::new() } else { format!("; {}", shortened.join("; ")) },
+        budget.sensor_rl_noise.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
     );
     for st in studies {
         let _ = writeln!(s, "### {}\n\n![{}](figures/sensor_{}.png)\n", st.env, st.env, st.env);
         let _ = writeln!(s, "| σ | controller | J | balanced | J per seed |\n|---|---|---|---|---|");
         for (k, sigma) in st.sigmas.iter().enumerate() {
-            for c in &st.controllers {
+            for c in st.controllers.iter().filter(|c| c.cost[k].iter().all(|v| !v.is_nan())) {
                 let mut b = Interval::t95(&c.balanced[k]);
                 b.lo = b.lo.clamp(0.0, 1.0);
                 b.hi = b.hi.clamp(0.0, 1.0);
@@ -325,6 +336,11 @@ pub fn section(s: &mut String, studies: &[SensorNoise], budget: &Budget, finding
             "\nTD3 against the LQG (TD3 − LQG, Welch's 95 % interval over seeds):\n\n| σ | ΔJ | Δ balanced | |\n|---|---|---|---|"
         );
         for (k, sigma) in st.sigmas.iter().enumerate() {
+            if st.controllers[TD3].cost[k].iter().any(|v| v.is_nan()) {
+                let _ =
+                    writeln!(s, "| {sigma} | — | — | TD3 not trained at this σ at --{} scale |", budget.name);
+                continue;
+            }
             let (cost, balanced, verdict) = rl_against_lqg(st, k);
             let _ = writeln!(s, "| {sigma} | {} | {} | {verdict} |", cost.show(1), balanced.show(2));
         }
