@@ -79,14 +79,7 @@ impl Policy for FiniteDifferenceLqr {
     }
 
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        if obs.len() < self.sensor.len() {
-            return Err(EnvError::InvalidAction(format!(
-                "the policy reads {} measured values, the observation has {}",
-                self.sensor.len(),
-                obs.len()
-            )));
-        }
-        let reading = self.sensor.latest(obs);
+        let reading = self.sensor.reading(obs)?;
         for (i, source) in self.sources.iter().enumerate() {
             self.state[i] = match *source {
                 Source::Measured(k) => reading[k],

@@ -179,14 +179,7 @@ impl Policy for LqgPolicy {
     }
 
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        if obs.len() < self.sensor.len() {
-            return Err(EnvError::InvalidAction(format!(
-                "the LQG reads {} measured values, the observation has {}",
-                self.sensor.len(),
-                obs.len()
-            )));
-        }
-        let reading = self.sensor.latest(obs);
+        let reading = self.sensor.reading(obs)?;
         let estimate = self.filter.estimate();
         for (k, &i) in self.sensor.states.iter().enumerate() {
             let y = reading[k] - self.equilibrium.state[i];

@@ -115,6 +115,20 @@ impl MeasurementModel {
     pub fn latest<'a>(&self, obs: &'a [f64]) -> &'a [f64] {
         &obs[obs.len().saturating_sub(self.len())..]
     }
+
+    /// [`MeasurementModel::latest`], or an error when the observation is too short to hold a
+    /// reading (a controller built for another env).
+    pub fn reading<'a>(&self, obs: &'a [f64]) -> Result<&'a [f64], EnvError> {
+        if obs.len() < self.len() {
+            return Err(EnvError::InvalidAction(format!(
+                "the controller reads {} measured values ({}), the observation has {}",
+                self.len(),
+                self.names.join(", "),
+                obs.len()
+            )));
+        }
+        Ok(self.latest(obs))
+    }
 }
 
 fn per_measurement(what: &str, values: &[f64], p: usize) -> Result<Vec<f64>, EnvError> {
