@@ -96,7 +96,9 @@ impl Task {
     }
 }
 
-fn deviation_from(eq: &Equilibrium, vars: &[Variable], x: &[f64], out: &mut [f64]) {
+/// x − x* into `out`, every angle wrapped to (−π, π] (what [`Task::deviation`] computes, for
+/// callers that keep the equilibrium).
+pub(crate) fn deviation_from(eq: &Equilibrium, vars: &[Variable], x: &[f64], out: &mut [f64]) {
     for (i, var) in vars.iter().enumerate() {
         let d = x[i] - eq.state[i];
         out[i] = if var.kind == VarKind::Angle { wrap_angle(d) } else { d };

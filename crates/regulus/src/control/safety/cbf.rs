@@ -9,7 +9,8 @@
 //! the action that violates the constraints least and says so.
 
 use super::{Barrier, Correction, SafetyError, SafetyFilter};
-use crate::plant::{wrap_angle, Equilibrium, Plant, VarKind};
+use crate::env::task::deviation_from;
+use crate::plant::{Equilibrium, Plant};
 use nalgebra::DMatrix;
 
 /// Below this |a|, a constraint does not depend on u.
@@ -23,7 +24,6 @@ pub struct CbfFilter {
     alpha: f64,
     limits: Vec<f64>,
     equilibrium: Equilibrium,
-    angles: Vec<bool>,
     deviation: Vec<f64>,
     f: Vec<f64>,
     g: DMatrix<f64>,
@@ -39,7 +39,6 @@ impl Clone for CbfFilter {
             alpha: self.alpha,
             limits: self.limits.clone(),
             equilibrium: self.equilibrium.clone(),
-            angles: self.angles.clone(),
             deviation: self.deviation.clone(),
             f: self.f.clone(),
             g: self.g.clone(),
@@ -107,7 +106,6 @@ impl CbfFilter {
             alpha,
             limits: plant.action_limits(),
             equilibrium: plant.upright(),
-            angles: plant.states().iter().map(|v| v.kind == VarKind::Angle).collect(),
             deviation: vec![0.0; n],
             f: vec![0.0; n],
             g: DMatrix::zeros(n, 1),
@@ -151,10 +149,7 @@ impl CbfFilter {
     }
 
     fn set_deviation(&mut self, x: &[f64]) {
-        for (i, d) in self.deviation.iter_mut().enumerate() {
-            let raw = x[i] - self.equilibrium.state[i];
-            *d = if self.angles[i] { wrap_angle(raw) } else { raw };
-        }
+        deviation_from(&self.equilibrium, self.plant.states(), x, &mut self.deviation);
     }
 
     /// The smallest barrier value at raw state `x` (≥ 0: inside the safe set).

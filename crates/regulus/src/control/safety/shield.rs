@@ -7,8 +7,9 @@
 
 use super::{Correction, SafetyError, SafetyFilter};
 use crate::control::lqr::{Design, Lqr, LqrPolicy};
+use crate::env::task::deviation_from;
 use crate::env::Env;
-use crate::plant::{wrap_angle, Equilibrium, Integrator, Plant, VarKind};
+use crate::plant::{Equilibrium, Integrator, Plant};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -36,7 +37,6 @@ pub struct LqrShield {
     level: f64,
     limits: Vec<f64>,
     equilibrium: Equilibrium,
-    angles: Vec<bool>,
     deviation: DVector<f64>,
     next: Vec<f64>,
 }
@@ -52,7 +52,6 @@ impl Clone for LqrShield {
             level: self.level,
             limits: self.limits.clone(),
             equilibrium: self.equilibrium.clone(),
-            angles: self.angles.clone(),
             deviation: self.deviation.clone(),
             next: self.next.clone(),
         }
@@ -79,7 +78,6 @@ impl LqrShield {
             level: 0.0,
             limits: task.limits.clone(),
             equilibrium: plant.upright(),
-            angles: plant.states().iter().map(|v| v.kind == VarKind::Angle).collect(),
             deviation: DVector::zeros(plant.state_dim()),
             next: vec![0.0; plant.state_dim()],
         };
@@ -145,10 +143,7 @@ impl LqrShield {
     }
 
     fn set_deviation(&mut self, x: &[f64]) {
-        for (i, d) in self.deviation.iter_mut().enumerate() {
-            let raw = x[i] - self.equilibrium.state[i];
-            *d = if self.angles[i] { wrap_angle(raw) } else { raw };
-        }
+        deviation_from(&self.equilibrium, self.plant.states(), x, self.deviation.as_mut_slice());
     }
 
     /// V(x̃) = x̃ᵀ P x̃ at raw state `x`.
