@@ -2,6 +2,7 @@
 
 mod env_file;
 mod envs;
+mod export;
 mod lqe;
 mod lqr;
 mod plot;
@@ -43,6 +44,8 @@ enum Command {
     Eval(train::EvalArgs),
     /// Run a policy in an env and write the trajectory as CSV and/or a plot.
     Simulate(simulate::SimulateArgs),
+    /// Export a trained policy, the hybrid LQR + RL controller or the LQR as ONNX or as C.
+    Export(export::ExportArgs),
 }
 
 /// Ctrl-C and SIGTERM ask the training loops to stop after their current step and write
@@ -87,6 +90,7 @@ fn main() {
         Command::Study(args) => study::run_study(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => train::eval(args),
+        Command::Export(args) => export::run(args),
     };
     if regulus::train::interrupt::stop_requested() {
         // The command has said where it stopped and how to continue.

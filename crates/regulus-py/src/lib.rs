@@ -454,6 +454,11 @@ struct Policy {
     space: Space,
     action: Vec<f64>,
     env_id: String,
+    /// An env like the run's, whose own transform turns states into observations.
+    env: Box<dyn regulus::env::Env>,
+    /// For a policy that reads the plant state (the hybrid): how to recover it from an
+    /// observation.
+    state_of: Option<regulus::export::Controller>,
 }
 
 #[pymethods]
@@ -466,11 +471,33 @@ impl Policy {
                 obs[i]
             )));
         }
-        self.policy.act(&obs, &[], &mut self.action).map_err(value_error)?;
-        Ok(match self.space {
-            Space::Discrete { .. } => (self.action[0] as usize).into_pyobject(py)?.into_any().unbind(),
-            Space::Box { .. } => PyArray1::from_slice(py, &self.action).into_any().unbind(),
-        })
+        let state = match &self.state_of {
+            Some(c) if obs.len() == c.obs_dim() => c.state_of(&obs).unwrap_or_default(),
+            Some(c) => {
+                return Err(value_error(format!(
+                    "the policy takes {} observation values, got {}",
+                    c.obs_dim(),
+                    obs.len()
+                )))
+            }
+            None => Vec::new(),
+        };
+        self.policy.act(&obs, &state, &mut self.action).map_err(value_error)?;
+        self.action_object(py)
+    }
+
+    /// The deterministic action for a raw plant state, observed through the env's own
+    /// observation transform.
+    fn predict_state(&mut self, py: Python<'_>, state: Vec<f64>) -> PyResult<PyObject> {
+        if let Some(i) = state.iter().position(|v| !v.is_finite()) {
+            return Err(value_error(format!("state element {i} is {}: give finite numbers", state[i])));
+        }
+        let options = ResetOptions { state: Some(state) };
+        let (obs, _) = self.env.reset(Some(0), &options).map_err(value_error)?;
+        let obs = obs.to_vec();
+        let state = self.env.state().to_vec();
+        self.policy.act(&obs, &state, &mut self.action).map_err(value_error)?;
+        self.action_object(py)
     }
 
     /// The env id the policy was trained on.
@@ -480,12 +507,75 @@ impl Policy {
     }
 }
 
-/// Loads the trained policy of a run directory.
+impl Policy {
+    fn action_object(&self, py: Python<'_>) -> PyResult<PyObject> {
+        Ok(match self.space {
+            Space::Discrete { .. } => (self.action[0] as usize).into_pyobject(py)?.into_any().unbind(),
+            Space::Box { .. } => PyArray1::from_slice(py, &self.action).into_any().unbind(),
+        })
+    }
+}
+
+/// Loads the trained policy of a run directory; with `hybrid`, the thesis's blend of it with
+/// the env's LQR (`discrete`: designed by the DARE at the env's step).
 #[pyfunction]
-fn load(run_dir: &str) -> PyResult<Policy> {
-    let run = regulus::train::run::load_policy(std::path::Path::new(run_dir)).map_err(value_error)?;
-    let space = run.env.action_space().clone();
-    Ok(Policy { action: vec![0.0; space.dim()], policy: run.policy, space, env_id: run.config.env })
+#[pyo3(signature = (run_dir, hybrid = false, discrete = false))]
+fn load(run_dir: &str, hybrid: bool, discrete: bool) -> PyResult<Policy> {
+    use regulus::control::{Design, HybridPolicy, LinearityFactor, LqrPolicy};
+    let path = std::path::Path::new(run_dir);
+    let run = regulus::train::run::load_policy(path).map_err(value_error)?;
+    let (mut env, mut policy) = (run.env, run.policy);
+    let mut state_of = None;
+    if hybrid {
+        // The export's checks (continuous actions, a state the observation determines) first.
+        state_of = Some(regulus::export::from_run(path, true, discrete).map_err(value_error)?);
+        let design = Design::choose(discrete, None, env.dt());
+        let lqr = LqrPolicy::for_env(env.as_ref(), None, None, design).map_err(value_error)?;
+        let factor = LinearityFactor::for_plant(env.plant().expect("the export checked the plant"));
+        policy = Box::new(HybridPolicy::new(Box::new(lqr), policy, factor));
+    } else if discrete {
+        return Err(value_error("discrete=True chooses the LQR's design, so it needs hybrid=True"));
+    }
+    let space = env.action_space().clone();
+    env.reset(Some(0), &ResetOptions::default()).map_err(value_error)?;
+    Ok(Policy { action: vec![0.0; space.dim()], policy, space, env_id: run.config.env, env, state_of })
+}
+
+/// Writes a run's controller as `format` ("onnx" or "c") to `path`; see `regulus export`.
+/// Returns a dict: the files written, the dimensions, the action map onto physical units and
+/// the metadata.
+#[pyfunction]
+#[pyo3(signature = (run_dir, format, path, hybrid = false, discrete = false, force = false))]
+fn export(
+    py: Python<'_>,
+    run_dir: &str,
+    format: &str,
+    path: &str,
+    hybrid: bool,
+    discrete: bool,
+    force: bool,
+) -> PyResult<PyObject> {
+    let format: regulus::export::Format = format.parse().map_err(value_error)?;
+    let controller =
+        regulus::export::from_run(std::path::Path::new(run_dir), hybrid, discrete).map_err(value_error)?;
+    let files = regulus::export::write(&controller, format, std::path::Path::new(path), force)
+        .map_err(value_error)?;
+    let d = PyDict::new(py);
+    d.set_item("files", files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>())?;
+    d.set_item("obs_dim", controller.obs_dim())?;
+    d.set_item("state_dim", controller.state_dim())?;
+    d.set_item("act_dim", controller.action_map.dim())?;
+    d.set_item("discrete", controller.action_map.discrete)?;
+    d.set_item("action_low", controller.action_map.low.clone())?;
+    d.set_item("action_high", controller.action_map.high.clone())?;
+    d.set_item("action_scale", controller.action_map.scale.clone())?;
+    d.set_item("has_state", controller.observation.is_some())?;
+    let meta = PyDict::new(py);
+    for (k, v) in &controller.metadata {
+        meta.set_item(k, v)?;
+    }
+    d.set_item("metadata", meta)?;
+    Ok(d.into_any().unbind())
 }
 
 /// The native module.
@@ -501,5 +591,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(train, m)?)?;
     m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add_function(wrap_pyfunction!(export, m)?)?;
     Ok(())
 }

@@ -17,6 +17,7 @@
 pub mod agent;
 pub mod control;
 pub mod env;
+pub mod export;
 pub mod files;
 pub mod mdp;
 pub mod memory;

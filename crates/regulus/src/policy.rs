@@ -20,6 +20,54 @@ pub trait Policy: Send {
     fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError>;
     /// Called at the start of every episode (for policies with internal state or noise).
     fn reset(&mut self, _seed: Option<u64>) {}
+    /// The policy as a network description for `regulus export`, where it is one (the
+    /// trained agents' deterministic policies); `None` (the default) for anything else.
+    fn network(&self) -> Option<crate::export::Network> {
+        None
+    }
+}
+
+/// A policy that acts on observations normalized by fixed statistics (a run trained with
+/// `loop.normalize_observations`): `clip((o − μ) / √(σ² + 10⁻⁸), ±10)`, then `inner`.
+pub struct NormalizedPolicy {
+    inner: Box<dyn Policy>,
+    stats: crate::env::RunningMeanStd,
+    buffer: Vec<f64>,
+}
+
+impl NormalizedPolicy {
+    /// `inner` behind the normalization by `stats`.
+    pub fn new(inner: Box<dyn Policy>, stats: crate::env::RunningMeanStd) -> Self {
+        Self { inner, stats, buffer: Vec::new() }
+    }
+}
+
+impl Policy for NormalizedPolicy {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
+        check_observation(self.stats.mean().len(), obs)?;
+        self.buffer.clear();
+        self.buffer.extend(obs.iter().enumerate().map(|(i, &o)| self.stats.normalize_value(i, o) as f64));
+        self.inner.act(&self.buffer, state, action)
+    }
+    fn reset(&mut self, seed: Option<u64>) {
+        self.inner.reset(seed);
+    }
+    fn network(&self) -> Option<crate::export::Network> {
+        let mut net = self.inner.network()?;
+        if net.obs_norm.is_some() {
+            return None;
+        }
+        let std = self.stats.var().iter().map(|v| (v + 1e-8).sqrt()).collect();
+        net.obs_norm = Some(crate::export::ObsNorm {
+            mean: self.stats.mean().to_vec(),
+            std,
+            clip: crate::env::running_mean_std::CLIP_OBS,
+        });
+        Some(net)
+    }
 }
 
 /// Checks that an observation has the width a policy was built for (a policy loaded for

@@ -190,9 +190,23 @@ def train(env_id: str, agent: str, out: str, config: str = "",
     return _core.train(env_id, agent, out, config, callback)
 
 
-def load(run_dir: str):
-    """The trained policy of a run directory, with ``predict(obs)``."""
-    return _core.load(run_dir)
+def load(run_dir: str, hybrid: bool = False, discrete: bool = False):
+    """The trained policy of a run directory, with ``predict(obs)`` (env action units) and
+    ``predict_state(state)`` (a raw plant state, observed through the env); with ``hybrid``
+    the thesis's blend LF·u_LQR + (1 − LF)·u_RL of it and the env's LQR (``discrete``: the
+    LQR designed by the DARE at the env's step)."""
+    return _core.load(run_dir, hybrid, discrete)
+
+
+def export(run_dir: str, format: str, path: str, hybrid: bool = False, discrete: bool = False,
+           force: bool = False) -> dict:
+    """Writes the run's controller (with ``hybrid``, the thesis's hybrid) as ``format``
+    "onnx" (the file ``path``) or "c" (``path`` without extension: PATH.h and PATH.c), as
+    ``regulus export`` does; the action comes out in physical units. Existing files are kept
+    unless ``force``. Returns the files written, the dimensions, the action map
+    (``action_low``/``action_high``: the env's action box; ``action_scale``: physical units per
+    action unit) and the metadata."""
+    return _core.export(run_dir, format, path, hybrid, discrete, force)
 
 
 register_envs()

@@ -242,4 +242,8 @@ impl Policy for DeterministicPolicy {
         }
         Ok(())
     }
+
+    fn network(&self) -> Option<crate::export::Network> {
+        Some(crate::export::Network::from_mlp(&self.actor, crate::export::Head::Direct))
+    }
 }

@@ -423,4 +423,9 @@ impl Policy for DqnPolicy {
         action[0] = argmax(self.q_values(obs)) as f64;
         Ok(())
     }
+
+    fn network(&self) -> Option<crate::export::Network> {
+        let head = crate::export::Head::Argmax { n: self.n_actions, dueling: self.dueling };
+        Some(crate::export::Network::from_mlp(&self.net, head))
+    }
 }

@@ -424,4 +424,9 @@ impl Policy for GreedyPolicy {
         action[0] = best.0 as f64;
         Ok(())
     }
+
+    fn network(&self) -> Option<crate::export::Network> {
+        let head = crate::export::Head::Argmax { n: self.logits.len(), dueling: false };
+        Some(crate::export::Network::from_mlp(&self.actor, head))
+    }
 }

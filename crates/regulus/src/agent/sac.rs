@@ -542,4 +542,8 @@ impl Policy for SacPolicy {
         }
         Ok(())
     }
+
+    fn network(&self) -> Option<crate::export::Network> {
+        Some(crate::export::Network::from_mlp(&self.actor, crate::export::Head::TanhMean))
+    }
 }

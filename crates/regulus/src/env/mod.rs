@@ -19,7 +19,7 @@ pub mod gym;
 pub mod measurement;
 pub mod registry;
 pub mod robot;
-mod running_mean_std;
+pub(crate) mod running_mean_std;
 pub mod space;
 pub mod task;
 pub mod vec;

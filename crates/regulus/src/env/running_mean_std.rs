@@ -114,3 +114,30 @@ impl RunningMeanStd {
         }
     }
 }
+
+/// The statistics as their bits, so that a checkpoint's JSON round trip is exact.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Bits {
+    mean: Vec<u64>,
+    var: Vec<u64>,
+    count: u64,
+}
+
+impl serde::Serialize for RunningMeanStd {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let (mean, var, count) = self.to_bits();
+        Bits { mean, var, count }.serialize(s)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for RunningMeanStd {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let bits = Bits::deserialize(d)?;
+        if bits.mean.len() != bits.var.len() {
+            return Err(serde::de::Error::custom(
+                "observation statistics with unequal mean and variance lengths",
+            ));
+        }
+        Ok(Self::from_bits(&bits.mean, &bits.var, bits.count))
+    }
+}

@@ -51,7 +51,7 @@ mod init;
 mod loss;
 mod matmul;
 mod mlp;
-mod norm;
+pub(crate) mod norm;
 mod rmsprop;
 mod sde;
 mod serialize;

@@ -28,6 +28,7 @@
 //! state (see [`ProportionalReplay`] and [`RankReplay`]). Nothing follows, so a buffer can
 //! be one section of a larger checkpoint stream.
 
+mod normalized;
 mod prioritized;
 mod rollout;
 mod storage;
@@ -39,6 +40,7 @@ use std::io::{Read, Write};
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
+pub use normalized::NormalizedReplay;
 pub use prioritized::{PriorityState, ProportionalReplay, RankReplay};
 pub use rollout::{compute_gae, RolloutBuffer};
 pub use sum_tree::SumTree;

@@ -52,6 +52,14 @@ pub struct LoopConfig {
     pub checkpoint_every: u64,
     /// Average update metrics over this many updates per logged row.
     pub log_updates_every: u64,
+    /// Off-policy agents see observations normalized by running statistics, SB3's
+    /// `VecNormalize(norm_obs=True)`: `clip((o − μ) / √(σ² + 10⁻⁸), ±10)`, the statistics
+    /// updated with every observation while training. The replay buffer keeps raw
+    /// observations and every sampled batch is normalized with the statistics of the moment,
+    /// so the critic never sees two scales for one state. The statistics are saved with the
+    /// checkpoint and the policy (and its export) applies them frozen. Default false; on-policy
+    /// agents have their own `normalize_observations`.
+    pub normalize_observations: bool,
 }
 
 impl Default for LoopConfig {
@@ -67,6 +75,7 @@ impl Default for LoopConfig {
             stop_return: None,
             checkpoint_every: 10_000,
             log_updates_every: 100,
+            normalize_observations: false,
         }
     }
 }
@@ -219,6 +228,9 @@ pub struct LoopState {
     /// because serde_json parses with `float_roundtrip` (without it, a last bit can change).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pending_updates: Vec<metrics::UpdateRecord>,
+    /// The observation statistics of a run with `loop.normalize_observations`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub obs_rms: Option<crate::env::RunningMeanStd>,
 }
 
 /// An episode in progress: the reset seed it started from and the actions taken since (the
@@ -253,6 +265,7 @@ impl LoopState {
             q_overestimate: None,
             open_episode: None,
             pending_updates: Vec::new(),
+            obs_rms: None,
         }
     }
 }

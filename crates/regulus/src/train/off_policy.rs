@@ -30,9 +30,9 @@ use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations};
 use super::{LoopConfig, LoopState, OpenEpisode, Progress, QOverestimate, RunDir, TrainError, TrainSummary};
 use crate::agent::{Agent, OffPolicyAgent};
-use crate::env::{Env, ResetOptions};
+use crate::env::{Env, ResetOptions, RunningMeanStd};
 use crate::policy::to_env_action;
-use crate::replay::ReplayBuffer;
+use crate::replay::{NormalizedReplay, ReplayBuffer};
 use rand::Rng;
 use std::ops::ControlFlow;
 
@@ -57,6 +57,22 @@ pub fn train(
         return Ok(shared::summary(state, start_step, false, started));
     }
     let mut log = shared::open_log(run, state)?;
+    match (&state.obs_rms, config.normalize_observations) {
+        (None, true) => state.obs_rms = Some(RunningMeanStd::new(env.observation_space().dim())),
+        (Some(_), false) => {
+            return Err(TrainError::Config(
+                "the checkpoint holds observation statistics but loop.normalize_observations is off; keep the run's config".into(),
+            ))
+        }
+        (Some(rms), true) if rms.mean().len() != env.observation_space().dim() => {
+            return Err(TrainError::Config(format!(
+                "the checkpoint's observation statistics have {} values but the env's observation has {}",
+                rms.mean().len(),
+                env.observation_space().dim()
+            )))
+        }
+        _ => {}
+    }
     let space = env.action_space().clone();
     let mut action = vec![0.0; space.dim()];
     let mut action_f32 = vec![0.0f32; space.dim()];
@@ -75,6 +91,8 @@ pub fn train(
         }
     };
     let mut next_obs = obs.clone();
+    // What the agent acts on: `obs` itself, or normalized by the running statistics.
+    let mut seen = obs.clone();
     let mut since_checkpoint = 0u64;
     let mut evaluations = Evaluations::new(config, state);
     let mut window =
@@ -85,7 +103,8 @@ pub fn train(
         if state.step < config.learning_starts {
             space.sample(&mut state.rng, &mut action);
         } else {
-            agent.act_explore(&obs, state.step, &mut action);
+            let seen = see(state.obs_rms.as_ref(), &obs, &mut seen);
+            agent.act_explore(seen, state.step, &mut action);
         }
         // 2. Step and store.
         let step = env.step(to_env_action(&space, &action))?;
@@ -95,6 +114,9 @@ pub fn train(
         let (reward, terminated, truncated) = (step.reward, step.terminated, step.truncated);
         interventions += u64::from(step.info.shield.is_some_and(|c| c.corrected));
         replay.push(&obs, &action_f32, reward as f32, &next_obs, terminated);
+        if let Some(rms) = state.obs_rms.as_mut() {
+            rms.update(step.obs);
+        }
         state.step += 1;
         since_checkpoint += 1;
         episode_return += reward;
@@ -107,7 +129,11 @@ pub fn train(
             && !replay.is_empty()
         {
             for _ in 0..config.gradient_steps {
-                let stats = agent.update(replay, &mut state.rng);
+                let stats = match &state.obs_rms {
+                    Some(rms) => agent
+                        .update(&mut NormalizedReplay { inner: &mut *replay, stats: rms }, &mut state.rng),
+                    None => agent.update(replay, &mut state.rng),
+                };
                 state.updates += 1;
                 let record = UpdateRecord { step: state.step, updates: state.updates, ..stats.into() };
                 window.add(record, agent, state, log.as_mut())?;
@@ -194,6 +220,9 @@ fn reset(
     episode.seed = state.rng.random();
     episode.actions.clear();
     let (first, _) = env.reset(Some(episode.seed), &ResetOptions::default())?;
+    if let Some(rms) = state.obs_rms.as_mut() {
+        rms.update(first);
+    }
     obs.clear();
     obs.extend(first.iter().map(|&v| v as f32));
     agent.on_episode_start();
@@ -236,6 +265,19 @@ fn continue_episode(
         copy_f32(step.obs, obs);
     }
     Ok((f64::from_bits(open.return_bits), (episode.actions.len() / dim) as u64, interventions))
+}
+
+/// The observation the agent acts on: `obs`, or normalized into `buffer` by `stats`.
+fn see<'a>(stats: Option<&RunningMeanStd>, obs: &'a [f32], buffer: &'a mut [f32]) -> &'a [f32] {
+    match stats {
+        None => obs,
+        Some(stats) => {
+            for (i, (b, &o)) in buffer.iter_mut().zip(obs).enumerate() {
+                *b = stats.normalize_value(i, o as f64);
+            }
+            buffer
+        }
+    }
 }
 
 fn copy_f32(from: &[f64], to: &mut [f32]) {

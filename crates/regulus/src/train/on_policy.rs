@@ -65,6 +65,12 @@ pub fn train(
     progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainSummary, TrainError> {
     config.validate()?;
+    if config.normalize_observations {
+        return Err(TrainError::Config(format!(
+            "loop.normalize_observations is for off-policy agents; {} normalizes with its own normalize_observations (e.g. [ppo] normalize_observations = true)",
+            agent.name()
+        )));
+    }
     let started = std::time::Instant::now();
     let start_step = state.step;
     if state.is_done(config) {

@@ -597,6 +597,10 @@ pub fn load_policy(dir: &Path) -> Result<TrainedRun, TrainError> {
     let config = read_config(dir)?;
     let env = config.make_env()?;
     let mut learner = config.make_learner(env.as_ref())?;
-    checkpoint::load(&dir.join("checkpoint.bin"), learner.agent_mut(), false)?;
-    Ok(TrainedRun { policy: learner.agent().policy(), env, config })
+    let restored = checkpoint::load(&dir.join("checkpoint.bin"), learner.agent_mut(), false)?;
+    let mut policy = learner.agent().policy();
+    if let Some(stats) = restored.state.obs_rms {
+        policy = Box::new(crate::policy::NormalizedPolicy::new(policy, stats));
+    }
+    Ok(TrainedRun { policy, env, config })
 }

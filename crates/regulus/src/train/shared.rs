@@ -44,6 +44,9 @@ impl Evaluations {
         }
         self.last_due = state.step - state.step % config.eval_every;
         let mut policy = agent.policy();
+        if let Some(stats) = &state.obs_rms {
+            policy = Box::new(crate::policy::NormalizedPolicy::new(policy, stats.clone()));
+        }
         let results = crate::policy::run_episodes(
             eval_env,
             policy.as_mut(),

@@ -48,8 +48,14 @@ pub const SENSOR_NOISE: [f64; 4] = [0.0, 0.01, 0.05, 0.1];
 pub const SENSOR_FRAMES: usize = 4;
 
 /// The TD3 preset on `$env`, trained on the sensor's readings of `$measure` at noise `$sigma`
-/// with [`SENSOR_FRAMES`] frames: the run `<env>.td3-sensor-<σ>.s<seed>`. Literals keep the
-/// overrides `'static`; `tests/reproduce.rs` checks them against [`SENSOR_ENVS`].
+/// with [`SENSOR_FRAMES`] frames and normalized observations: the run
+/// `<env>.td3-sensor-<σ>.s<seed>`. Literals keep the overrides `'static`; `tests/reproduce.rs`
+/// checks them against [`SENSOR_ENVS`].
+///
+/// The normalization is there because a velocity must be read off differences of raw
+/// positions a few hundredths apart: on cart-pole at σ = 0 (60k steps, seed 0) the last
+/// evaluation rose from 296 to 462 with it (the best from 296 to 877), where at σ = 0.05 it
+/// stayed near 60 either way.
 macro_rules! sensor_run {
     ($env:literal, $measure:literal, $sigma:literal) => {
         StudyRun::variant(
@@ -61,6 +67,7 @@ macro_rules! sensor_run {
                     concat!("env_config.measurement.measure=", $measure),
                     concat!("env_config.measurement.noise_std=[", $sigma, "]"),
                     "env_config.frame_stack=4",
+                    "loop.normalize_observations=true",
                 ],
             },
         )
