@@ -53,7 +53,7 @@ for hidden in 64 128; do
     dims=$(awk '/define REGULUS_POLICY_(OBS|STATE)_DIM/ {printf "%s ", $3}' "$dir/policy.h")
     read -r obs_dim state_dim <<<"$dims"
     hyb=$([ "$kind" = hybrid ] && echo --hybrid || true)
-    diff=$("$python" tools/export/compare.py "$run" $hyb --obs-dim "$obs_dim" --state-dim "$state_dim" \
+    diff=$("$python" tools/export/compare.py --obs-dim "$obs_dim" --state-dim "$state_dim" $hyb "$run" \
       -- qemu-arm-static "$dir/harness")
     printf '| 2×%s | %s | %d B | %d B | %d B | %s |\n' "$hidden" "$kind" $((text + data)) $((data + bss)) \
       "$stack" "${diff##*: }"

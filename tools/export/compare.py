@@ -2,7 +2,7 @@
 e.g. under qemu-arm-static) and compares its actions with the Rust policy's: the largest
 difference in physical units, which must be at most 1e-5.
 
-python tools/export/compare.py RUN_DIR [--hybrid] -- COMMAND ...
+python tools/export/compare.py --obs-dim N --state-dim M [--hybrid] RUN_DIR -- COMMAND ...
 """
 import argparse
 import os
