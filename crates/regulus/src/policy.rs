@@ -60,12 +60,7 @@ impl Policy for NormalizedPolicy {
         if net.obs_norm.is_some() {
             return None;
         }
-        let std = self.stats.var().iter().map(|v| (v + 1e-8).sqrt()).collect();
-        net.obs_norm = Some(crate::export::ObsNorm {
-            mean: self.stats.mean().to_vec(),
-            std,
-            clip: crate::env::running_mean_std::CLIP_OBS,
-        });
+        net.obs_norm = Some(crate::export::ObsNorm::from_stats(&self.stats));
         Some(net)
     }
 }

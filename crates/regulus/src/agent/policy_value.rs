@@ -857,11 +857,7 @@ impl Policy for OnPolicyPolicy {
             ActionHead::Categorical { .. } => Head::Argmax { n: self.out.len(), dueling: false },
         };
         let mut net = Network::from_mlp(&self.actor, head);
-        net.obs_norm = self.obs_rms.as_ref().map(|r| ObsNorm {
-            mean: r.mean().to_vec(),
-            std: r.var().iter().map(|v| (v + 1e-8).sqrt()).collect(),
-            clip: crate::env::running_mean_std::CLIP_OBS,
-        });
+        net.obs_norm = self.obs_rms.as_ref().map(ObsNorm::from_stats);
         Some(net)
     }
 }

@@ -28,6 +28,17 @@ pub struct ObsNorm {
     pub clip: f64,
 }
 
+impl ObsNorm {
+    /// Running statistics frozen as they are (ε = 10⁻⁸ and the clip of SB3's `VecNormalize`).
+    pub fn from_stats(stats: &crate::env::RunningMeanStd) -> Self {
+        Self {
+            mean: stats.mean().to_vec(),
+            std: stats.var().iter().map(|v| (v + 1e-8).sqrt()).collect(),
+            clip: crate::env::running_mean_std::CLIP_OBS,
+        }
+    }
+}
+
 /// Layer normalization's learned gain and bias, with its ε.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LayerNorm {
