@@ -161,7 +161,15 @@ fn write_network_data(s: &mut String, net: &Network) {
         array(s, "obs_inv_std", &inv);
     }
     for (l, layer) in net.layers.iter().enumerate() {
-        array(s, &format!("w{l}"), &layer.weight);
+        // Input-major (Wᵀ): the inner loop then runs over independent outputs, which the
+        // compiler can vectorize or pipeline, where a dot product per output is one serial
+        // chain of additions (5× slower at -O2 on a Zen 3 core).
+        let (n_in, n_out) = (layer.inputs, layer.outputs);
+        let transposed: Vec<f32> = (0..n_in)
+            .flat_map(|i| (0..n_out).map(move |j| (i, j)))
+            .map(|(i, j)| layer.weight[j * n_in + i])
+            .collect();
+        array(s, &format!("w{l}"), &transposed);
         array(s, &format!("b{l}"), &layer.bias);
         if let Some(norm) = &layer.layer_norm {
             array(s, &format!("ln_gain{l}"), &norm.gain);
@@ -184,14 +192,14 @@ fn write_lqr_data(s: &mut String, lqr: &LinearFeedback) {
     s.push('\n');
 }
 
-/// One linear layer (+ layer normalization) + activation, unrolled over nothing: loops keep
-/// the code small on flash.
+/// One linear layer (+ layer normalization) + activation, as loops (small on flash), the
+/// weights input-major.
 fn write_dense(s: &mut String, l: usize, layer: &Dense, x: &str, y: &str) {
     let (n_in, n_out) = (layer.inputs, layer.outputs);
-    let _ = writeln!(s, "    for (j = 0; j < {n_out}; ++j) {{");
-    let _ = writeln!(s, "        float acc = b{l}[j];");
-    let _ = writeln!(s, "        for (i = 0; i < {n_in}; ++i) acc += w{l}[j * {n_in} + i] * {x}[i];");
-    let _ = writeln!(s, "        {y}[j] = acc;\n    }}");
+    let _ = writeln!(s, "    for (j = 0; j < {n_out}; ++j) {y}[j] = b{l}[j];");
+    let _ = writeln!(s, "    for (i = 0; i < {n_in}; ++i) {{");
+    let _ = writeln!(s, "        const float xi = {x}[i], *w = &w{l}[i * {n_out}];");
+    let _ = writeln!(s, "        for (j = 0; j < {n_out}; ++j) {y}[j] += w[j] * xi;\n    }}");
     if let Some(norm) = &layer.layer_norm {
         let _ = writeln!(s, "    {{\n        float mean = 0.0f, var = 0.0f, inv;");
         let _ =
