@@ -27,7 +27,7 @@ def main():
     policy = regulus.load(args.run, hybrid=args.hybrid)
     with tempfile.TemporaryDirectory() as tmp:
         info = regulus.export(args.run, "onnx", os.path.join(tmp, "p.onnx"), hybrid=args.hybrid)
-    low, high, scale = (np.asarray(info[k]) for k in ("action_low", "action_high", "action_scale"))
+    low, high, scale, offset = (np.asarray(info[k]) for k in ("action_low", "action_high", "action_scale", "action_offset"))
     rng = np.random.default_rng(11)
     worst = 0.0
     for mode, width, predict in (("obs", args.obs_dim, policy.predict), ("state", args.state_dim, policy.predict_state)):
@@ -35,7 +35,7 @@ def main():
                              size=(1000, width)).astype(np.float32)
         result = subprocess.run(command + [mode], input=inputs.tobytes(), capture_output=True, check=True)
         got = np.frombuffer(result.stdout, dtype=np.float32).reshape(1000, -1).astype(np.float64)
-        want = np.array([np.clip(predict(x.astype(np.float64)), low, high) * scale for x in inputs])
+        want = np.array([np.clip(predict(x.astype(np.float64)), low, high) * scale + offset for x in inputs])
         worst = max(worst, float(np.abs(got - want).max()))
     print(f"max |C - Rust| over 2 x 1000 inputs: {worst:.3g}")
     sys.exit(0 if worst <= 1e-5 else 1)

@@ -569,6 +569,7 @@ fn export(
     d.set_item("action_low", controller.action_map.low.clone())?;
     d.set_item("action_high", controller.action_map.high.clone())?;
     d.set_item("action_scale", controller.action_map.scale.clone())?;
+    d.set_item("action_offset", controller.action_map.offset.clone())?;
     d.set_item("has_state", controller.observation.is_some())?;
     let meta = PyDict::new(py);
     for (k, v) in &controller.metadata {

@@ -40,6 +40,9 @@ RUNS = {
         "",
     ),
     "dqn": ("CartPole-v1", "dqn", "[dqn]\nhidden = [32, 32]\nbatch_size = 64\ndueling = true\n", ""),
+    # The robot's actions are m/s and rad/s on ranges not centred on 0; its lidar observation
+    # is no function of a plant state.
+    "td3-robot": ("robot-nav", "td3", "[td3]\nhidden = [32, 32]\nbatch_size = 64\n", ""),
 }
 
 
@@ -74,7 +77,7 @@ def _c_act(lib, fn, inputs, act_dim):
 
 def _physical(info, a):
     a = np.clip(np.asarray(a, dtype=np.float64), info["action_low"], info["action_high"])
-    return a * np.asarray(info["action_scale"])
+    return a * np.asarray(info["action_scale"]) + np.asarray(info["action_offset"])
 
 
 def _check(run, tmp_path, hybrid=False):
@@ -105,7 +108,10 @@ def _check(run, tmp_path, hybrid=False):
     assert np.abs(onnx_out[0] - rust).max() <= TOLERANCE
     assert np.abs(_c_act(lib, "regulus_policy_act", obs, info["act_dim"]) - rust).max() <= TOLERANCE
     # Through the env's own observation transform, from raw states.
-    assert info["has_state"]
+    if not info["has_state"]:
+        assert policy.env_id == "robot-nav"
+        assert "regulus_policy_act_state" not in (tmp_path / "policy.h").read_text()
+        return
     rust = np.array([_physical(info, policy.predict_state(s.astype(np.float64))) for s in states])
     c = _c_act(lib, "regulus_policy_act_state", states, info["act_dim"])
     assert np.abs(c - rust).max() <= TOLERANCE
@@ -136,7 +142,7 @@ def test_the_compiled_c_hybrid_drives_the_plant_along_the_rust_hybrids_trajector
                 action = np.asarray(policy.predict_state(state), dtype=np.float64)
             else:
                 physical = _c_act(lib, "regulus_policy_act_state", [state], info["act_dim"])[0]
-                action = physical / np.asarray(info["action_scale"])
+                action = (physical - np.asarray(info["action_offset"])) / np.asarray(info["action_scale"])
             _, _, terminated, truncated, _ = env.step(action.astype(np.float32))
             states.append(env._env.state())
             if terminated or truncated:

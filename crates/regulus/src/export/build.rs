@@ -92,6 +92,12 @@ fn linear_feedback(
             env.id()
         )));
     }
+    if controller.action_map.offset.iter().any(|&o| o != 0.0) {
+        return Err(ExportError::Unsupported(format!(
+            "{} maps the action 0 to a nonzero physical action; the LQR export takes actions symmetric about 0",
+            env.id()
+        )));
+    }
     let lqr = Lqr::for_env(env, None, None, design).map_err(|e| ExportError::Unsupported(e.to_string()))?;
     let plant = env.plant().expect("Lqr::for_env checked the plant");
     let upright = plant.upright();
@@ -232,7 +238,13 @@ fn invert(parts: &[ObsPart], n: usize) -> Option<Vec<StateFrom>> {
 fn probe_actions(env: &mut dyn Env) -> Result<ActionMap, ExportError> {
     let (low, high) = match env.action_space().clone() {
         Space::Discrete { n } => {
-            return Ok(ActionMap { low: Vec::new(), high: Vec::new(), scale: Vec::new(), discrete: Some(n) })
+            return Ok(ActionMap {
+                low: Vec::new(),
+                high: Vec::new(),
+                scale: Vec::new(),
+                offset: Vec::new(),
+                discrete: Some(n),
+            })
         }
         Space::Box { low, high } => (low, high),
     };
@@ -242,29 +254,48 @@ fn probe_actions(env: &mut dyn Env) -> Result<ActionMap, ExportError> {
             env.id()
         )));
     }
-    let scale = env.plant().map_or_else(|| vec![1.0; low.len()], |p| p.action_limits());
-    let map = ActionMap { low, high, scale, discrete: None };
-    for fraction in [0.3, 1.7] {
-        let action: Vec<f64> =
-            (0..map.low.len()).map(|i| map.unscale(i, fraction * (2.0 * (i % 2) as f64 - 1.0))).collect();
-        env.reset(Some(0), &ResetOptions::default())?;
-        let step = env.step(Action::Continuous(&action))?;
-        if step.info.shield.is_some() {
-            return Err(ExportError::Unsupported(format!(
-                "{} runs behind a safety shield, which export does not carry: export the run's policy on the env without `shield`",
-                env.id()
-            )));
-        }
-        let applied = env.applied_action();
+    let m = low.len();
+    let mut map = ActionMap { low, high, scale: vec![1.0; m], offset: vec![0.0; m], discrete: None };
+    // Two actions inside the box fix the affine map of each action; two beyond it check the clip.
+    let at = |map: &ActionMap, u: f64| -> Vec<f64> { (0..m).map(|i| map.unscale(i, u)).collect() };
+    let (a, b) = (at(&map, -0.5), at(&map, 0.3));
+    let (pa, pb) = (apply(env, &a)?, apply(env, &b)?);
+    for i in 0..m {
+        map.scale[i] = (pb[i] - pa[i]) / (b[i] - a[i]);
+        map.offset[i] = pa[i] - map.scale[i] * a[i];
+    }
+    for u in [-0.5, 0.3, 1.7, -1.9, 0.9] {
+        let action = at(&map, u);
+        let applied = apply(env, &action)?;
         let expected: Vec<f64> = action.iter().enumerate().map(|(i, &a)| map.physical(i, a)).collect();
-        if applied.len() != expected.len()
-            || applied.iter().zip(&expected).any(|(a, e)| (a - e).abs() > 1e-9 * e.abs().max(1.0))
-        {
+        if applied.iter().zip(&expected).any(|(a, e)| (a - e).abs() > 1e-9 * e.abs().max(1.0)) {
             return Err(ExportError::Unsupported(format!(
-                "{} applied {applied:?} for the action {action:?}, not the clipped and scaled {expected:?}; export cannot reproduce what changes actions on their way to the plant",
+                "{} applied {applied:?} for the action {action:?}, not the clipped and affinely mapped {expected:?}; export cannot reproduce what changes actions on their way to the plant",
                 env.id()
             )));
         }
     }
     Ok(map)
+}
+
+/// The physical action the env applies for `action`, from a fresh reset.
+fn apply(env: &mut dyn Env, action: &[f64]) -> Result<Vec<f64>, ExportError> {
+    env.reset(Some(0), &ResetOptions::default())?;
+    let step = env.step(Action::Continuous(action))?;
+    if step.info.shield.is_some() {
+        return Err(ExportError::Unsupported(format!(
+            "{} runs behind a safety shield, which export does not carry: export the run's policy on the env without `shield`",
+            env.id()
+        )));
+    }
+    let applied = env.applied_action().to_vec();
+    if applied.len() != action.len() {
+        return Err(ExportError::Unsupported(format!(
+            "{} applies {} action values for {} given; export needs one physical value per action",
+            env.id(),
+            applied.len(),
+            action.len()
+        )));
+    }
+    Ok(applied)
 }

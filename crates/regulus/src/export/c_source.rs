@@ -368,10 +368,12 @@ fn write_act(s: &mut String, c: &Controller) {
     for i in 0..m {
         let (lo, hi) = (lit(map.low[i]), lit(map.high[i]));
         let _ = writeln!(s, "    if (a[{i}] < {lo}) a[{i}] = {lo};\n    if (a[{i}] > {hi}) a[{i}] = {hi};");
-        if map.scale[i] == 1.0 {
-            let _ = writeln!(s, "    action[{i}] = a[{i}];");
+        let scaled =
+            if map.scale[i] == 1.0 { format!("a[{i}]") } else { format!("a[{i}] * {}", lit(map.scale[i])) };
+        if map.offset[i] == 0.0 {
+            let _ = writeln!(s, "    action[{i}] = {scaled};");
         } else {
-            let _ = writeln!(s, "    action[{i}] = a[{i}] * {};", lit(map.scale[i]));
+            let _ = writeln!(s, "    action[{i}] = {scaled} + {};", lit(map.offset[i]));
         }
     }
     s.push_str("}\n\n");

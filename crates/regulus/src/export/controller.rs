@@ -309,8 +309,9 @@ pub enum StateFrom {
 }
 
 /// From the env's action units to what the actuator receives, per action: the policy's
-/// [−1, 1] output unscaled onto the action box `[low, high]`, clipped to it, and multiplied
-/// by `scale` (the actuator limit of a plant env, 1 where the box is already physical).
+/// [−1, 1] output unscaled onto the action box `[low, high]`, clipped to it, then
+/// `scale · a + offset` (a plant env: the actuator limit and 0; the robot: its speed ranges;
+/// 1 and 0 where the box is already physical).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionMap {
     /// The action box's lower bounds.
@@ -319,6 +320,8 @@ pub struct ActionMap {
     pub high: Vec<f64>,
     /// The physical value of one action unit.
     pub scale: Vec<f64>,
+    /// The physical value of the action 0.
+    pub offset: Vec<f64>,
     /// `Some(n)` for a discrete action space: the output is the index, unscaled.
     pub discrete: Option<usize>,
 }
@@ -340,7 +343,7 @@ impl ActionMap {
 
     /// An env-unit action to physical units.
     pub fn physical(&self, i: usize, a: f64) -> f64 {
-        a.clamp(self.low[i], self.high[i]) * self.scale[i]
+        a.clamp(self.low[i], self.high[i]) * self.scale[i] + self.offset[i]
     }
 }
 

@@ -357,11 +357,17 @@ pub fn to_onnx(c: &Controller) -> Vec<u8> {
     if let Some(units) = units {
         let map = &c.action_map;
         let clipped = g.clip_rows(&units, &map.low, &map.high);
-        if map.scale.iter().all(|&s| s == 1.0) {
-            g.op_into("Identity", &[&clipped], &[], &["action"]);
+        let scaled = if map.scale.iter().all(|&s| s == 1.0) {
+            clipped
         } else {
             let scale = g.row("actuator_scale", &map.scale);
-            g.op_into("Mul", &[&clipped, &scale], &[], &["action"]);
+            g.op("Mul", &[&clipped, &scale], &[])
+        };
+        if map.offset.iter().all(|&o| o == 0.0) {
+            g.op_into("Identity", &[&scaled], &[], &["action"]);
+        } else {
+            let offset = g.row("actuator_offset", &map.offset);
+            g.op_into("Add", &[&scaled, &offset], &[], &["action"]);
         }
         outputs.push(("action".into(), FLOAT, vec![None, Some(map.dim() as i64)]));
     }
