@@ -34,6 +34,11 @@ pub struct ReproduceArgs {
     /// kind of job), then stop without training.
     #[arg(long)]
     plan: bool,
+    /// With --plan: print the job list as JSON instead (each job's name, env, agent, seed,
+    /// studies, steps, overrides, the resolved config as TOML and its run directory), without
+    /// measuring anything: what a scheduler of your own (Ray, a batch system) would submit.
+    #[arg(long, requires = "plan")]
+    json: bool,
     /// Training runs at once [default: the number of cores].
     #[arg(long)]
     jobs: Option<usize>,
@@ -59,6 +64,9 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
     };
     let options = ReproduceOptions { budget, workers, resume: args.resume, first_seed: args.seed, studies };
     let presets = |env: &str, agent: &str| presets::find(env, agent).map(|p| p.text);
+    if args.plan && args.json {
+        return print_plan_json(&options, &presets, &args.out);
+    }
     if args.plan {
         return print_plan(&options, &presets);
     }
@@ -100,6 +108,36 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
         args.out.join("REPORT.md").display(),
         elapsed()
     );
+    Ok(())
+}
+
+fn print_plan_json(options: &ReproduceOptions, presets: &PresetSource, out: &std::path::Path) -> Result<()> {
+    let mut list = Vec::new();
+    // The runner's order (longest budget first).
+    for job in jobs(options, presets) {
+        let config = regulus::study::reproduce::runner::job_config(&job, presets)
+            .with_context(|| format!("resolving the config of {}", job.name))?;
+        list.push(serde_json::json!({
+            "name": job.name,
+            "env": job.env,
+            "agent": job.agent,
+            "variant": job.variant,
+            "seed": job.seed,
+            "studies": job.studies.iter().map(|s| s.name()).collect::<Vec<_>>(),
+            "steps": job.steps,
+            "overrides": job.overrides,
+            "config": config.to_toml(),
+            "run_dir": out.join("runs").join(&job.name),
+        }));
+    }
+    let plan = serde_json::json!({
+        "budget": options.budget.name,
+        "first_seed": options.first_seed,
+        "studies": options.studies.iter().map(|s| s.name()).collect::<Vec<_>>(),
+        "out": out,
+        "jobs": list,
+    });
+    println!("{}", serde_json::to_string_pretty(&plan)?);
     Ok(())
 }
 

@@ -427,3 +427,40 @@ fn the_summary_rate_counts_only_the_steps_of_this_call() {
     assert!(stdout(&o).contains("(300 of them now, "), "{}", stdout(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn reproduce_plan_json_lists_every_job_with_its_resolved_config() {
+    let o = regulus(&[
+        "reproduce",
+        "--plan",
+        "--json",
+        "--only",
+        "stability,pg",
+        "--seed",
+        "4",
+        "--out",
+        "somewhere",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(plan["budget"], "quick");
+    let jobs = plan["jobs"].as_array().unwrap();
+    assert!(!jobs.is_empty());
+    let mut steps = Vec::new();
+    for job in jobs {
+        let name = job["name"].as_str().unwrap();
+        assert_eq!(job["run_dir"], format!("somewhere/runs/{name}"));
+        let seed = job["seed"].as_u64().unwrap();
+        assert!((4..7).contains(&seed), "{name}: 3 seeds from --seed 4");
+        // The config is what the runner trains: it parses, and names the job's env, agent and seed.
+        let config: toml::Table = toml::from_str(job["config"].as_str().unwrap()).unwrap();
+        assert_eq!(config["env"].as_str(), job["env"].as_str());
+        assert_eq!(config["agent"].as_str(), job["agent"].as_str());
+        assert_eq!(config["seed"].as_integer(), Some(seed as i64));
+        assert_eq!(config["loop"]["total_steps"].as_integer(), job["steps"].as_u64().map(|s| s as i64));
+        steps.push(job["steps"].as_u64().unwrap());
+    }
+    assert!(steps.windows(2).all(|w| w[0] >= w[1]), "longest first: {steps:?}");
+    let o = regulus(&["reproduce", "--json"]);
+    assert!(!o.status.success(), "--json without --plan is refused");
+}
