@@ -8,6 +8,8 @@
 #
 # tools/cross_export.sh [PYTHON]   PYTHON: an interpreter with the regulus wheel and numpy
 # (default: the CI venv's). Installs the cross compilers and qemu with apt-get if missing.
+# REGULUS=PATH uses that regulus binary instead of building the release one (CI passes the one
+# `cargo test` built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python=${1:-$(ls -d "${REGULUS_CI_CACHE:-$HOME/.cache/regulus-ci}"/venv-*/bin/python 2>/dev/null | head -n 1)}
@@ -23,8 +25,11 @@ if ! command -v arm-none-eabi-gcc >/dev/null || ! command -v arm-linux-gnueabihf
   DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -q gcc-arm-none-eabi gcc-arm-linux-gnueabihf \
     libc6-dev-armhf-cross qemu-user-static >/dev/null
 fi
-cargo build --release -q -p regulus-cli
-regulus=target/release/regulus
+regulus=${REGULUS:-}
+if [ -z "$regulus" ]; then
+  cargo build --release -q -p regulus-cli
+  regulus=target/release/regulus
+fi
 out=target/cross-export
 rm -rf "$out"
 mkdir -p "$out"
