@@ -450,3 +450,26 @@ fn training_logs_the_shields_interventions_per_episode() {
     assert!(!counts.is_empty() && counts.iter().sum::<u64>() > 0, "{episodes}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_verified_level_is_reused_only_for_the_same_shield() {
+    // The level a shield verifies once per process equals a fresh verification, for the plant
+    // it was verified on and for one that differs in a single parameter.
+    for config in ["", "[plant]\npole_mass = 1.6\n"] {
+        let env = make_with_config("cartpole-balance", config).unwrap();
+        let (_, first) = LqrShield::for_env(env.as_ref(), None).unwrap();
+        let (_, again) = LqrShield::for_env(env.as_ref(), None).unwrap();
+        let (mut fresh, _) = LqrShield::for_env(env.as_ref(), Some(1.0)).unwrap();
+        let direct = fresh.verify(400, 400, 0).unwrap();
+        assert_eq!(first, direct, "{config:?}");
+        assert_eq!(again, direct, "{config:?}");
+    }
+    let light = LqrShield::for_env(make("cartpole-balance").unwrap().as_ref(), None).unwrap().1;
+    let heavy = LqrShield::for_env(
+        make_with_config("cartpole-balance", "[plant]\npole_mass = 1.6\n").unwrap().as_ref(),
+        None,
+    )
+    .unwrap()
+    .1;
+    assert_ne!(light.level, heavy.level, "a heavier pole keeps a different set");
+}

@@ -86,10 +86,42 @@ impl LqrShield {
             Some(c) => {
                 return Err(SafetyError::Settings(format!("the shield's level {c} must be a number > 0")))
             }
-            None => shield.verify(400, 400, 0)?,
+            None => shield.verified_level(lqr.k.as_slice())?,
         };
         shield.level = verified.level;
         Ok((shield, verified))
+    }
+
+    /// [`LqrShield::verify`] with 400 states for 400 steps, once per process for each shield:
+    /// a training run builds its train and eval envs alike, and a study many runs of one env,
+    /// and each verification simulates 160,000 steps per candidate level. The key holds
+    /// everything the verification reads (P, K, Δt, limits, the equilibrium) and the plant's
+    /// f(x, u) at fixed probe points, so plants that differ in any parameter do not share one.
+    fn verified_level(&mut self, k: &[f64]) -> Result<ShieldLevel, SafetyError> {
+        use std::collections::HashMap;
+        use std::sync::{Mutex, OnceLock};
+        static VERIFIED: OnceLock<Mutex<HashMap<Vec<u64>, ShieldLevel>>> = OnceLock::new();
+        let (n, m) = (self.plant.state_dim(), self.plant.action_dim());
+        let mut key: Vec<f64> = self.p.iter().chain(k).copied().collect();
+        key.push(self.dt);
+        key.extend(&self.limits);
+        key.extend(self.equilibrium.state.iter().chain(&self.equilibrium.action));
+        let mut rng = Pcg64Mcg::seed_from_u64(0x5111e1d);
+        let mut dx = vec![0.0; n];
+        for _ in 0..4 {
+            let x: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let u: Vec<f64> = (0..m).map(|_| rng.random_range(-1.0..1.0)).collect();
+            self.plant.derivative(&x, &u, &mut dx);
+            key.extend(&dx);
+        }
+        let key: Vec<u64> = key.iter().map(|v| v.to_bits()).collect();
+        let cache = VERIFIED.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(level) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+            return Ok(*level);
+        }
+        let level = self.verify(400, 400, 0)?;
+        cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key, level);
+        Ok(level)
     }
 
     /// The largest level c = 2⁻ᵏ · 10⁶ (k = 0…60) from which `samples` states of V ≤ c, each
