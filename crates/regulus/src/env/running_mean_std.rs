@@ -93,6 +93,17 @@ impl RunningMeanStd {
         }
     }
 
+    /// Normalizes rows of f32 values (`rows × dim`) in place, as [`RunningMeanStd::normalize`]
+    /// does (what a replay buffer stores and an off-policy agent acts on).
+    pub fn normalize_in_place(&self, x: &mut [f32]) {
+        let d = self.mean.len();
+        for row in x.chunks_exact_mut(d) {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = self.normalize_value(i, *v as f64);
+            }
+        }
+    }
+
     /// The statistics as bits, for an exact JSON round trip.
     pub(crate) fn to_bits(&self) -> (Vec<u64>, Vec<u64>, u64) {
         (

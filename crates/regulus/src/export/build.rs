@@ -101,10 +101,8 @@ fn linear_feedback(
     let lqr = Lqr::for_env(env, None, None, design).map_err(|e| ExportError::Unsupported(e.to_string()))?;
     let plant = env.plant().expect("Lqr::for_env checked the plant");
     let upright = plant.upright();
-    let label = match design {
-        Design::Continuous => "LQR".to_string(),
-        Design::Discrete { dt } => format!("LQR (discrete, dt = {dt})"),
-    };
+    // The name the LQR policy goes by in tables and legends.
+    let label = crate::control::LqrPolicy::new(&lqr, plant).name();
     Ok(LinearFeedback {
         k: lqr.k.transpose().iter().copied().collect(),
         state: upright.state,

@@ -18,14 +18,8 @@ pub struct NormalizedReplay<'a> {
 
 impl NormalizedReplay<'_> {
     fn normalize(&self, batch: &mut Batch) {
-        let d = self.inner.obs_dim();
-        for rows in [&mut batch.obs, &mut batch.next_obs] {
-            for row in rows.chunks_exact_mut(d) {
-                for (i, v) in row.iter_mut().enumerate() {
-                    *v = self.stats.normalize_value(i, *v as f64);
-                }
-            }
-        }
+        self.stats.normalize_in_place(&mut batch.obs);
+        self.stats.normalize_in_place(&mut batch.next_obs);
     }
 }
 

@@ -272,9 +272,8 @@ fn see<'a>(stats: Option<&RunningMeanStd>, obs: &'a [f32], buffer: &'a mut [f32]
     match stats {
         None => obs,
         Some(stats) => {
-            for (i, (b, &o)) in buffer.iter_mut().zip(obs).enumerate() {
-                *b = stats.normalize_value(i, o as f64);
-            }
+            buffer.copy_from_slice(obs);
+            stats.normalize_in_place(buffer);
             buffer
         }
     }

@@ -598,9 +598,6 @@ pub fn load_policy(dir: &Path) -> Result<TrainedRun, TrainError> {
     let env = config.make_env()?;
     let mut learner = config.make_learner(env.as_ref())?;
     let restored = checkpoint::load(&dir.join("checkpoint.bin"), learner.agent_mut(), false)?;
-    let mut policy = learner.agent().policy();
-    if let Some(stats) = restored.state.obs_rms {
-        policy = Box::new(crate::policy::NormalizedPolicy::new(policy, stats));
-    }
+    let policy = super::shared::policy_of(learner.agent(), &restored.state);
     Ok(TrainedRun { policy, env, config })
 }

@@ -43,10 +43,7 @@ impl Evaluations {
             return Ok(());
         }
         self.last_due = state.step - state.step % config.eval_every;
-        let mut policy = agent.policy();
-        if let Some(stats) = &state.obs_rms {
-            policy = Box::new(crate::policy::NormalizedPolicy::new(policy, stats.clone()));
-        }
+        let mut policy = policy_of(agent, state);
         let results = crate::policy::run_episodes(
             eval_env,
             policy.as_mut(),
@@ -63,6 +60,16 @@ impl Evaluations {
             state.stopped = true;
         }
         Ok(())
+    }
+}
+
+/// The agent's deterministic policy as the run acts: behind the loop's observation
+/// statistics when it normalizes (evaluations, and a run loaded back from its checkpoint).
+pub(super) fn policy_of(agent: &dyn Agent, state: &LoopState) -> Box<dyn crate::policy::Policy> {
+    let policy = agent.policy();
+    match &state.obs_rms {
+        Some(stats) => Box::new(crate::policy::NormalizedPolicy::new(policy, stats.clone())),
+        None => policy,
     }
 }
 
