@@ -22,6 +22,11 @@ pub struct ReproduceArgs {
     /// --plan, and --only to run it a study at a time).
     #[arg(long)]
     full: bool,
+    /// A few hundred steps per run, two seeds: every study, the report and the figures in
+    /// about a minute, to check a setup end to end (a cluster, your own scheduler); its
+    /// findings mean nothing.
+    #[arg(long, conflicts_with_all = ["quick", "full"])]
+    smoke: bool,
     /// The first seed: the runs of every study use SEED, SEED+1, … [default: 0].
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -52,7 +57,11 @@ pub struct ReproduceArgs {
 
 /// Runs `regulus reproduce`.
 pub fn run(args: &ReproduceArgs) -> Result<()> {
-    let budget = if args.full { Budget::full() } else { Budget::quick() };
+    let budget = match (args.full, args.smoke) {
+        (true, _) => Budget::full(),
+        (_, true) => Budget::smoke(),
+        _ => Budget::quick(),
+    };
     let workers = match args.jobs {
         Some(0) => bail!("--jobs must be at least 1"),
         Some(n) => n,

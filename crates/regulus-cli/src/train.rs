@@ -3,8 +3,7 @@
 use crate::plot;
 use anyhow::{bail, Context, Result};
 use regulus::policy::{run_episodes, EpisodeResults};
-use regulus::train::overrides::resolve_config;
-use regulus::train::presets::{self, PresetOrigin};
+use regulus::train::overrides::{resolve_run, ConfigSource, RunRequest};
 use regulus::train::run::{self, TrainConfig};
 use regulus::train::{mean_std, Progress};
 use serde_json::json;
@@ -49,39 +48,30 @@ fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
         _ if args.config.is_some() => (String::new(), String::new()),
         _ => bail!("give --env and --agent (or --config FILE, or --resume DIR)"),
     };
-    let (preset, source) = match &args.config {
+    let text = match &args.config {
         Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?;
-            (Some(text), Some(format!("the config {}", p.display())))
+            Some(std::fs::read_to_string(p).with_context(|| format!("could not read {}", p.display()))?)
         }
-        None => match presets::find(&env, &agent) {
-            Some(preset) => {
-                match &preset.origin {
-                    PresetOrigin::File(path) => eprintln!("using the preset {}", path.display()),
-                    PresetOrigin::BuiltIn => eprintln!("using the built-in preset {}", preset.name),
-                }
-                (Some(preset.text), Some(format!("the preset {}", preset.name)))
-            }
-            None => {
-                eprintln!("no preset for {env} with {agent}: using the agent's defaults");
-                (None, None)
-            }
-        },
+        None => None,
     };
-    let mut overrides = Vec::new();
-    if let Some(steps) = args.steps {
-        overrides.push(format!("loop.total_steps={steps}"));
+    let request = RunRequest {
+        env: &env,
+        agent: &agent,
+        config: text.as_deref(),
+        steps: args.steps,
+        seed: args.seed,
+        set: &args.set,
+    };
+    let resolved = resolve_run(&request);
+    let (config, source) = match (&args.config, resolved) {
+        (Some(p), Err(e)) => return Err(e).with_context(|| format!("the config {}", p.display())),
+        (None, resolved) => resolved?,
+        (Some(_), Ok(resolved)) => resolved,
+    };
+    if !matches!(source, ConfigSource::Given) {
+        eprintln!("using {source}");
     }
-    if let Some(seed) = args.seed {
-        overrides.push(format!("seed={seed}"));
-    }
-    overrides.extend(args.set.iter().cloned());
-    let config = resolve_config(preset.as_deref(), &env, &agent, &overrides);
-    config.with_context(|| match &source {
-        Some(what) => format!("{what} with the command's overrides"),
-        None => "the command's settings".to_string(),
-    })
+    Ok(config)
 }
 
 /// The progress line: redrawn in place once a second on a terminal; on a pipe or a file, a

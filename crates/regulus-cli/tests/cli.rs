@@ -464,3 +464,18 @@ fn reproduce_plan_json_lists_every_job_with_its_resolved_config() {
     let o = regulus(&["reproduce", "--json"]);
     assert!(!o.status.success(), "--json without --plan is refused");
 }
+
+#[test]
+fn reproduce_smoke_is_a_scale_of_its_own() {
+    let o = regulus(&["reproduce", "--smoke", "--plan", "--json", "--only", "stability", "--out", "x"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(plan["budget"], "smoke");
+    let jobs = plan["jobs"].as_array().unwrap();
+    assert_eq!(jobs.len(), 3 * 2, "three agents of the stability study, two seeds");
+    assert!(jobs.iter().all(|j| j["steps"] == 300), "{jobs:?}");
+    for other in ["--quick", "--full"] {
+        let o = regulus(&["reproduce", "--smoke", other, "--plan"]);
+        assert!(!o.status.success() && stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
+    }
+}

@@ -22,7 +22,7 @@ def _train(tmp_path_factory, env_id, agent, section, extra=""):
         f"seed = 1\n[loop]\ntotal_steps = 1500\nlearning_starts = 300\nbuffer_size = 5000\n"
         f"eval_every = 0\ncheckpoint_every = 0\n{extra}\n{section}"
     )
-    regulus.train(env_id, agent, str(out), config)
+    regulus.train(env_id, agent, str(out), config=config)
     return str(out)
 
 

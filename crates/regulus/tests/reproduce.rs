@@ -3,7 +3,7 @@
 //! report.
 
 use regulus::agent::reinforce::Baseline;
-use regulus::study::reproduce::plan::{self, Budget, EnvBudget, GradientBudget, PresetLoop, Study};
+use regulus::study::reproduce::plan::{self, Budget, PresetLoop, Study};
 use regulus::study::reproduce::runner::job_config;
 use regulus::study::reproduce::{estimate, reproduce, ReproduceOptions, Reproduction};
 use regulus::study::verdict::Verdict;
@@ -16,39 +16,7 @@ fn presets(env: &str, agent: &str) -> Option<String> {
 }
 
 fn tiny() -> Budget {
-    let envs = [
-        "pendulum-balance",
-        "cartpole-balance",
-        "furuta-balance",
-        "pendulum-swingup",
-        "cartpole-swingup",
-        "furuta-swingup",
-        "robot-nav",
-    ];
-    let mut envs: Vec<EnvBudget> =
-        envs.iter().map(|e| EnvBudget::new(e, 300, Some(&[8, 8]), Some(16))).collect();
-    // A2C, REINFORCE and QAC have no batch size.
-    envs.push(EnvBudget::new("CartPole-v1", 300, Some(&[8, 8]), None).with_evaluations(3));
-    Budget {
-        name: "tiny".into(),
-        envs,
-        seeds: 2,
-        evaluations: 2,
-        eval_episodes: 1,
-        angle_step_deg: 15.0,
-        dp_episodes: 20,
-        success_episodes: 2,
-        swingup_episodes: 2,
-        gradient: GradientBudget {
-            policy_steps: 1_000,
-            fit_episodes: 10,
-            fit_steps: 50,
-            batches: 4,
-            episodes_per_batch: 2,
-        },
-        safety_agents: vec!["td3".into()],
-        sensor_rl_noise: vec![0.0, 0.01, 0.05, 0.1],
-    }
+    Budget::smoke()
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -403,7 +371,7 @@ fn an_interrupted_reproduction_is_resumed_only_at_its_own_scale() {
     assert!(reproduce(&opts, &broken, &dir, &|_| {}).is_err());
     assert!(!dir.join("REPORT.md").exists());
     let manifest = read(&dir.join("reproduce.json"));
-    assert!(manifest.contains("\"tiny\"") && manifest.contains("\"studies\": []"), "{manifest}");
+    assert!(manifest.contains("\"smoke\"") && manifest.contains("\"studies\": []"), "{manifest}");
     let other_seed = ReproduceOptions { first_seed: 9, ..options(1, true, &[Study::Stability]) };
     let err = run(&dir, &other_seed).unwrap_err();
     assert!(err.contains("--seed 0"), "{err}");

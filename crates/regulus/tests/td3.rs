@@ -52,7 +52,7 @@ fn ci_loop(steps: u64) -> LoopConfig {
         stop_return: None,
         checkpoint_every: 0,
         log_updates_every: 100,
-        normalize_observations: false,
+        ..LoopConfig::default()
     }
 }
 

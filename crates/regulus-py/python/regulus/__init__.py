@@ -182,12 +182,68 @@ def solve(mdp: str = "gridworld", method: str = "vi", gamma: Optional[float] = N
     return _core.solve(mdp, method, gamma, noise, living_reward, iterations, seed)
 
 
-def train(env_id: str, agent: str, out: str, config: str = "",
-          callback: Optional[Callable[[dict], Optional[bool]]] = None) -> dict:
-    """Trains ``agent`` on ``env_id`` into the run directory ``out`` (TOML ``config`` text),
-    releasing the GIL; ``callback(metrics)`` runs after every episode and stops training by
-    returning False."""
-    return _core.train(env_id, agent, out, config, callback)
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, str):
+        # A TOML basic string: JSON's escapes are TOML's.
+        import json
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} ({type(value).__name__}) as a TOML value; "
+                    "use a number, a bool, a string or a list of them")
+
+
+def _flatten(settings: dict, prefix: str = "") -> list:
+    out = []
+    for key, value in settings.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.extend(_flatten(value, name + "."))
+        else:
+            out.append(f"{name}={_toml_value(value)}")
+    return out
+
+
+def _overrides(set) -> list:
+    """``set`` as ``KEY=VALUE`` strings: a dict (nested dicts are dotted keys) or strings."""
+    if set is None:
+        return []
+    if isinstance(set, dict):
+        return _flatten(set)
+    if isinstance(set, str):
+        return [set]
+    return [str(s) for s in set]
+
+
+def train(env_id: str, agent: str, out: str, *, steps: Optional[int] = None, seed: Optional[int] = None,
+          config: Optional[str] = None, set=None, resume: bool = False,
+          callback: Optional[Callable[[dict], Optional[bool]]] = None, quiet: bool = True) -> dict:
+    """Trains ``agent`` on ``env_id`` into the new run directory ``out``, as ``regulus train``
+    does: with ``config`` (TOML text) when given, else the tuned preset for the env and agent
+    (``configs/ENV.AGENT.toml``; the presets are built in, so any directory works), else the
+    agent's defaults; ``steps`` and ``seed`` then replace the config's, and ``set`` (a dict
+    such as ``{"td3.learning_rate": 1e-3}``, nested dicts allowed, or ``"KEY=VALUE"``
+    strings) means the same as ``--set``. ``resume=True`` continues the run in ``out`` (to
+    ``steps`` when given) bit-exactly.
+
+    The GIL is released while training. ``callback(progress)`` is called with a dict at every
+    episode (off-policy) or rollout (on-policy), evaluation and checkpoint (its ``"event"``
+    says which, with the counters, the last ``"evaluation"`` and ``"update"`` metrics and
+    ``"checkpoint_step"``); returning False stops the run, which keeps a checkpoint to resume.
+
+    Returns a summary dict: steps, episodes, last_eval, seconds, run_dir, and ``preset`` (the
+    preset used, or None) with ``config_source``."""
+    summary = _core.train(env_id, agent, str(out), config, steps, seed, _overrides(set), resume, callback)
+    if not quiet and summary.get("config_source"):
+        import sys
+        print(f"regulus: training with {summary['config_source']}", file=sys.stderr)
+    return summary
 
 
 def load(run_dir: str, hybrid: bool = False, discrete: bool = False):

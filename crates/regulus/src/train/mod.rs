@@ -50,6 +50,12 @@ pub struct LoopConfig {
     pub stop_return: Option<f64>,
     /// Checkpoint at the first episode end after every this many steps (0: only at the end).
     pub checkpoint_every: u64,
+    /// Also checkpoint right after every evaluation, so that each evaluation has a
+    /// checkpoint to continue from (what a Ray Tune report needs: PBT and restarts resume
+    /// from it). The off-policy loop checkpoints mid-episode, which changes nothing in the
+    /// run; the on-policy loop treats it as a periodic checkpoint, whose new episodes do
+    /// change the run (see [`on_policy`]). Default false.
+    pub checkpoint_at_eval: bool,
     /// Average update metrics over this many updates per logged row.
     pub log_updates_every: u64,
     /// Off-policy agents see observations normalized by running statistics, SB3's
@@ -74,6 +80,7 @@ impl Default for LoopConfig {
             eval_episodes: 10,
             stop_return: None,
             checkpoint_every: 10_000,
+            checkpoint_at_eval: false,
             log_updates_every: 100,
             normalize_observations: false,
         }
@@ -179,10 +186,43 @@ impl std::fmt::Display for QOverestimate {
     }
 }
 
-/// What the loop reports to its caller (for a progress bar) after each episode; the caller
-/// answers `ControlFlow::Break(())` to stop the run at this episode boundary.
+/// Why the loop calls its progress callback.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ProgressEvent {
+    /// An off-policy episode ended.
+    Episode,
+    /// An on-policy rollout and its update are done.
+    Rollout,
+    /// An evaluation ran ([`Progress::evaluation`]); with `loop.checkpoint_at_eval` the run
+    /// directory's checkpoint is of this step ([`Progress::checkpoint_step`]).
+    Evaluation,
+    /// A periodic checkpoint was written.
+    Checkpoint,
+}
+
+/// An evaluation's result, as the loop reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalSummary {
+    /// The env step it ran at.
+    pub step: u64,
+    /// Mean return of its episodes.
+    pub mean_return: f64,
+    /// Their standard deviation.
+    pub std_return: f64,
+    /// Mean episode length in steps.
+    pub mean_length: f64,
+    /// Share of episodes that ended at the goal, on tasks with one.
+    pub success_rate: Option<f64>,
+}
+
+/// What the loop reports to its caller after each episode (off-policy) or rollout
+/// (on-policy), each evaluation and each periodic checkpoint; the caller answers
+/// `ControlFlow::Break(())` to stop the run there (its final checkpoint records where, so
+/// `resume` continues exactly).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
+    /// What just happened.
+    pub event: ProgressEvent,
     /// Env steps so far.
     pub step: u64,
     /// The step this call started from (0, or where a resumed run continues): the rate of
@@ -196,6 +236,15 @@ pub struct Progress {
     pub last_return: f64,
     /// Mean return of the last evaluation.
     pub last_eval: Option<f64>,
+    /// The last evaluation of this call, in full.
+    pub evaluation: Option<EvalSummary>,
+    /// The last row of update metrics (`updates.csv`) of this call.
+    pub update: Option<metrics::UpdateRecord>,
+    /// The step of the run directory's checkpoint (`None` without a run directory, or
+    /// before the first).
+    pub checkpoint_step: Option<u64>,
+    /// Wall-clock seconds since this call started.
+    pub seconds: f64,
     /// The run's over-estimation warning, from the window that raised it on (`None` before,
     /// and for runs where no bound is known or none was exceeded).
     pub q_overestimate: Option<QOverestimate>,

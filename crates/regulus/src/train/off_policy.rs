@@ -11,7 +11,9 @@
 //! 4. every `eval_every` steps, run `eval_episodes` deterministic episodes on a separate env;
 //!    stop when their mean return reaches `stop_return` (the thesis stops there, §3.2);
 //! 5. at an episode's end: log it, report progress (the caller may stop the run here),
-//!    checkpoint when one is due, and reset.
+//!    checkpoint when one is due, and reset;
+//! 6. after an evaluation: checkpoint, with `checkpoint_at_eval`, and report it (the caller
+//!    may stop the run here too).
 //!
 //! Over-estimation check (thesis Fig. 11): when the env knows a reward bound r_max
 //! ([`Env::reward_bound`]) and the agent a Q bound for it ([`OffPolicyAgent::q_bound`],
@@ -22,13 +24,18 @@
 //! [`TrainSummary::q_overestimate`], and the checkpoint, so a resumed run does not repeat it).
 //!
 //! Every episode starts from a reset seeded by the loop's own generator, so the env's internal
-//! generator never needs saving; checkpoints are taken at episode boundaries and hold the
-//! networks, optimizers, replay buffer, generator states and counters.
+//! generator never needs saving; checkpoints hold the networks, optimizers, replay buffer,
+//! generator states and counters. Periodic ones are taken at episode boundaries; those
+//! after an evaluation, and the final one of an interrupted run, also record the open
+//! episode (its reset seed and actions), which resume replays to rebuild the env's state.
 
 use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
-use super::shared::{self, Evaluations};
-use super::{LoopConfig, LoopState, OpenEpisode, Progress, QOverestimate, RunDir, TrainError, TrainSummary};
+use super::shared::{self, Evaluations, Reporter};
+use super::{
+    LoopConfig, LoopState, OpenEpisode, Progress, ProgressEvent, QOverestimate, RunDir, TrainError,
+    TrainSummary,
+};
 use crate::agent::{Agent, OffPolicyAgent};
 use crate::env::{Env, ResetOptions, RunningMeanStd};
 use crate::policy::to_env_action;
@@ -98,6 +105,9 @@ pub fn train(
     let mut window =
         UpdateWindow::new(config, env.reward_bound(), std::mem::take(&mut state.pending_updates));
     let mut interrupted = false;
+    let mut reporter = Reporter::new(config, state, run, started);
+    // The run's last evaluation is reported once its final checkpoint is written.
+    let mut final_evaluation = false;
     while !state.is_done(config) {
         // 1. Act.
         if state.step < config.learning_starts {
@@ -136,11 +146,16 @@ pub fn train(
                 };
                 state.updates += 1;
                 let record = UpdateRecord { step: state.step, updates: state.updates, ..stats.into() };
-                window.add(record, agent, state, log.as_mut())?;
+                if let Some(row) = window.add(record, agent, state, log.as_mut())? {
+                    reporter.update = Some(row);
+                }
             }
         }
-        // 4. Evaluate.
-        evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
+        // 4. Evaluate (reported in 6., once the episode's end is handled).
+        let evaluated = evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
+        if evaluated.is_some() {
+            reporter.evaluation = evaluated;
+        }
         // 5. End the episode.
         if terminated || truncated {
             episode_open = false;
@@ -154,7 +169,7 @@ pub fn train(
                 interventions,
             };
             log.as_mut().map(|l| l.episode(&record)).transpose()?;
-            if progress(&shared::progress(config, state, start_step, episode_return)).is_break() {
+            if progress(&reporter.report(ProgressEvent::Episode, state, episode_return)).is_break() {
                 // The final checkpoint below is taken at this episode boundary, so `resume`
                 // continues exactly where this run would have gone on.
                 interrupted = true;
@@ -169,6 +184,11 @@ pub fn train(
                 shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
                 state.pending_updates.clear();
                 since_checkpoint = 0;
+                reporter.checkpoint_step = Some(state.step);
+                if progress(&reporter.report(ProgressEvent::Checkpoint, state, episode_return)).is_break() {
+                    interrupted = true;
+                    break;
+                }
             }
             // At the run's last step the next episode is left to whoever continues the run,
             // so its reset seed is drawn there and only once.
@@ -177,7 +197,30 @@ pub fn train(
                 episode_open = true;
             }
         }
-        // 6. A stop request (Ctrl-C) ends the run here, mid-episode or not; the final
+        // 6. Report an evaluation, after a checkpoint of this very step when asked for one
+        //    (mid-episode: it records the open episode). The run's last one waits for the
+        //    final checkpoint.
+        if evaluated.is_some() {
+            if state.is_done(config) {
+                final_evaluation = true;
+            } else {
+                if let Some(dir) =
+                    run.filter(|_| config.checkpoint_at_eval && reporter.checkpoint_step != Some(state.step))
+                {
+                    state.open_episode = episode_open.then(|| open_episode(&episode, episode_return));
+                    state.pending_updates.clone_from(&window.pending);
+                    shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
+                    (state.open_episode, since_checkpoint) = (None, 0);
+                    state.pending_updates.clear();
+                    reporter.checkpoint_step = Some(state.step);
+                }
+                if progress(&reporter.report(ProgressEvent::Evaluation, state, episode_return)).is_break() {
+                    interrupted = true;
+                    break;
+                }
+            }
+        }
+        // 7. A stop request (Ctrl-C) ends the run here, mid-episode or not; the final
         //    checkpoint below records where.
         if interrupt::stop_requested() {
             interrupted = true;
@@ -185,11 +228,7 @@ pub fn train(
         }
     }
     if episode_open {
-        state.open_episode = Some(OpenEpisode {
-            seed: episode.seed,
-            actions: episode.actions.iter().map(|a| a.to_bits()).collect(),
-            return_bits: f64::to_bits(episode_return),
-        });
+        state.open_episode = Some(open_episode(&episode, episode_return));
     }
     // The partial window is logged for the reader and kept for a resume, which completes it
     // (and drops this row): a window's row never depends on where a run was split.
@@ -199,8 +238,22 @@ pub fn train(
         // The final checkpoint is what `eval` and `simulate --policy DIR` load, and what
         // `--resume` continues from (with more steps, or after an interruption).
         shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
+        reporter.checkpoint_step = Some(state.step);
+    }
+    if final_evaluation {
+        // The run is over: the answer cannot stop anything.
+        let _ = progress(&reporter.report(ProgressEvent::Evaluation, state, episode_return));
     }
     Ok(shared::summary(state, start_step, interrupted, started))
+}
+
+/// The episode in progress as a checkpoint records it.
+fn open_episode(episode: &Episode, episode_return: f64) -> OpenEpisode {
+    OpenEpisode {
+        seed: episode.seed,
+        actions: episode.actions.iter().map(|a| a.to_bits()).collect(),
+        return_bits: f64::to_bits(episode_return),
+    }
 }
 
 /// The episode in progress: its reset seed and the actions applied since.
@@ -307,31 +360,32 @@ impl UpdateWindow {
         }
     }
 
-    /// Adds an update; a full window becomes a row.
+    /// Adds an update; a full window becomes a row, which is returned.
     fn add(
         &mut self,
         record: UpdateRecord,
         agent: &dyn OffPolicyAgent,
         state: &mut LoopState,
         log: Option<&mut MetricsLog>,
-    ) -> Result<(), TrainError> {
+    ) -> Result<Option<UpdateRecord>, TrainError> {
         self.pending.push(record);
         if self.pending.len() as u64 >= self.size {
-            self.close(agent, state, log)?;
+            return self.close(agent, state, log);
         }
-        Ok(())
+        Ok(None)
     }
 
     /// Logs the mean of the pending updates and, until a warning has been raised, checks
-    /// each critic's mean Q against the agent's bound (asked now: SAC's moves with α).
+    /// each critic's mean Q against the agent's bound (asked now: SAC's moves with α);
+    /// returns the row.
     fn close(
         &mut self,
         agent: &dyn OffPolicyAgent,
         state: &mut LoopState,
         mut log: Option<&mut MetricsLog>,
-    ) -> Result<(), TrainError> {
+    ) -> Result<Option<UpdateRecord>, TrainError> {
         if self.pending.is_empty() {
-            return Ok(());
+            return Ok(None);
         }
         let row = UpdateRecord::mean(&self.pending);
         self.pending.clear();
@@ -339,10 +393,10 @@ impl UpdateWindow {
             log.update(&row)?;
         }
         if state.q_overestimate.is_some() {
-            return Ok(());
+            return Ok(Some(row));
         }
         let Some(bound) = self.reward_bound.and_then(|r| agent.q_bound(r)) else {
-            return Ok(());
+            return Ok(Some(row));
         };
         let over = [(1, Some(row.mean_q)), (2, row.mean_q2)]
             .into_iter()
@@ -354,6 +408,6 @@ impl UpdateWindow {
                 log.q_overestimate(&warning)?;
             }
         }
-        Ok(())
+        Ok(Some(row))
     }
 }

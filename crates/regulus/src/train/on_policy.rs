@@ -18,7 +18,7 @@
 //!    multiple), `eval_episodes` deterministic episodes on a separate env, and stop when
 //!    their mean return reaches `stop_return`;
 //! 5. **checkpoint** every `checkpoint_every` env steps, at the rollout boundary after the
-//!    update.
+//!    update, and after every evaluation with `checkpoint_at_eval`.
 //!
 //! Of [`LoopConfig`] this loop reads `total_steps`, `eval_every`, `eval_episodes`,
 //! `stop_return` and `checkpoint_every`; one `updates.csv` row is written per rollout (the
@@ -41,8 +41,8 @@
 
 use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
-use super::shared::{self, Evaluations};
-use super::{LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary};
+use super::shared::{self, Evaluations, Reporter};
+use super::{LoopConfig, LoopState, Progress, ProgressEvent, RunDir, TrainError, TrainSummary};
 use crate::agent::{OnPolicyAgent, RolloutSpec};
 use crate::env::{Action, Env, Space, VecEnv};
 use rand::Rng;
@@ -87,6 +87,8 @@ pub fn train(
     let mut has_checkpoint = run.is_some_and(|d| d.checkpoint().exists());
     let mut evaluations = Evaluations::new(config, state);
     let mut interrupted = false;
+    let mut reporter = Reporter::new(config, state, run, started);
+    let mut final_evaluation = false;
     agent.rollout_mut().clear();
     while !state.is_done(config) {
         // 1. Run π_θold for T steps in each of the N copies.
@@ -102,16 +104,20 @@ pub fn train(
             UpdateRecord { step: state.step, updates: state.updates, ..UpdateRecord::from(update.stats) };
         if spec.rollouts_per_row <= 1 {
             log.as_mut().map(|l| l.update(&record)).transpose()?;
+            reporter.update = Some(record);
         } else {
             // A window of rollouts makes a row; the open window travels in the checkpoint.
             state.pending_updates.push(record);
             if state.pending_updates.len() >= spec.rollouts_per_row {
-                close_window(state, log.as_mut())?;
+                reporter.update = Some(close_window(state, log.as_mut())?);
             }
         }
         // 4. Evaluate.
-        evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
-        if progress(&shared::progress(config, state, start_step, collector.last_return)).is_break()
+        let evaluated = evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;
+        if evaluated.is_some() {
+            reporter.evaluation = evaluated;
+        }
+        if progress(&reporter.report(ProgressEvent::Rollout, state, collector.last_return)).is_break()
             || interrupt::stop_requested()
         {
             interrupted = true;
@@ -120,13 +126,33 @@ pub fn train(
         // 5. Periodic checkpoint, and new episodes from the loop's generator (not at the
         //    end of the run: the final checkpoint below covers it).
         let ending = state.is_done(config);
-        if config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every && !ending {
+        let periodic = config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every;
+        if (periodic || (config.checkpoint_at_eval && evaluated.is_some())) && !ending {
             if let Some(dir) = run {
                 shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
                 has_checkpoint = true;
+                reporter.checkpoint_step = Some(state.step);
             }
             since_checkpoint = 0;
             collector.restart(envs, agent, state)?;
+            if run.is_some()
+                && progress(&reporter.report(ProgressEvent::Checkpoint, state, collector.last_return))
+                    .is_break()
+            {
+                interrupted = true;
+                break;
+            }
+        }
+        // 6. Report the evaluation (the run's last one once its final checkpoint is written).
+        if evaluated.is_some() {
+            if ending {
+                final_evaluation = true;
+            } else if progress(&reporter.report(ProgressEvent::Evaluation, state, collector.last_return))
+                .is_break()
+            {
+                interrupted = true;
+                break;
+            }
         }
     }
     if let Some(dir) = run {
@@ -140,17 +166,23 @@ pub fn train(
                 close_window(state, log.as_mut())?;
             }
             shared::save_checkpoint(dir, log.as_mut(), agent, None, state)?;
+            reporter.checkpoint_step = Some(state.step);
         }
+    }
+    if final_evaluation {
+        // The run is over: the answer cannot stop anything.
+        let _ = progress(&reporter.report(ProgressEvent::Evaluation, state, collector.last_return));
     }
     Ok(shared::summary(state, start_step, interrupted, started))
 }
 
-/// Writes the mean of the open window of rollouts as a row of `updates.csv` and empties it.
-fn close_window(state: &mut LoopState, log: Option<&mut MetricsLog>) -> Result<(), TrainError> {
+/// Writes the mean of the open window of rollouts as a row of `updates.csv`, empties it,
+/// and returns the row.
+fn close_window(state: &mut LoopState, log: Option<&mut MetricsLog>) -> Result<UpdateRecord, TrainError> {
     let row = UpdateRecord::mean(&state.pending_updates);
     state.pending_updates.clear();
     log.map(|l| l.update(&row)).transpose()?;
-    Ok(())
+    Ok(row)
 }
 
 fn check_shapes(envs: &VecEnv, agent: &dyn OnPolicyAgent, spec: &RolloutSpec) -> Result<(), TrainError> {

@@ -55,3 +55,71 @@ pub fn resolve_config(
     }
     TrainConfig::from_toml(&toml::to_string(&table).expect("a table serializes"))
 }
+
+/// Where a run's settings came from ([`resolve_run`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ConfigSource {
+    /// The caller's own TOML config.
+    Given,
+    /// The tuned preset for the env and agent ([`super::presets::find`]).
+    Preset(super::presets::Preset),
+    /// No preset exists for the env and agent: the agent's defaults.
+    Defaults,
+}
+
+impl std::fmt::Display for ConfigSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ConfigSource::Given => write!(f, "the given config"),
+            ConfigSource::Preset(p) => match &p.origin {
+                super::presets::PresetOrigin::File(path) => write!(f, "the preset {}", path.display()),
+                super::presets::PresetOrigin::BuiltIn => write!(f, "the built-in preset {}", p.name),
+            },
+            ConfigSource::Defaults => write!(f, "the agent's defaults (no preset for this env and agent)"),
+        }
+    }
+}
+
+/// What a run is asked for, as `regulus train` and the Python `train` take it.
+#[derive(Debug, Clone, Default)]
+pub struct RunRequest<'a> {
+    /// Env id (may be empty when `config` names it).
+    pub env: &'a str,
+    /// Agent name (may be empty when `config` names it).
+    pub agent: &'a str,
+    /// A TOML config, which replaces the preset.
+    pub config: Option<&'a str>,
+    /// `loop.total_steps`.
+    pub steps: Option<u64>,
+    /// `seed`.
+    pub seed: Option<u64>,
+    /// `KEY=VALUE` overrides, applied last, in order.
+    pub set: &'a [String],
+}
+
+/// A run's config resolved as `regulus train` resolves it: the given config, else the
+/// preset for the env and agent, else the agent's defaults; then the steps, the seed and the
+/// overrides. Returns it with where its base came from.
+pub fn resolve_run(request: &RunRequest<'_>) -> Result<(TrainConfig, ConfigSource), TrainError> {
+    let (base, source) = match request.config {
+        Some(text) => (Some(text.to_string()), ConfigSource::Given),
+        None => match super::presets::find(request.env, request.agent) {
+            Some(preset) => (Some(preset.text.clone()), ConfigSource::Preset(preset)),
+            None => (None, ConfigSource::Defaults),
+        },
+    };
+    let mut overrides = Vec::new();
+    if let Some(steps) = request.steps {
+        overrides.push(format!("loop.total_steps={steps}"));
+    }
+    if let Some(seed) = request.seed {
+        overrides.push(format!("seed={seed}"));
+    }
+    overrides.extend(request.set.iter().cloned());
+    let config =
+        resolve_config(base.as_deref(), request.env, request.agent, &overrides).map_err(|e| match e {
+            TrainError::Config(m) => TrainError::Config(format!("{m} (in {source} with the overrides)")),
+            other => other,
+        })?;
+    Ok((config, source))
+}

@@ -2,8 +2,11 @@
 //! the progress report, the final checkpoint and the summary.
 
 use super::checkpoint;
+use super::metrics::UpdateRecord;
 use super::metrics::{EvalRecord, MetricsLog};
-use super::{mean_std, LoopConfig, LoopState, Progress, RunDir, TrainError, TrainSummary};
+use super::{
+    mean_std, EvalSummary, LoopConfig, LoopState, Progress, ProgressEvent, RunDir, TrainError, TrainSummary,
+};
 use crate::agent::Agent;
 use crate::env::Env;
 use crate::replay::ReplayBuffer;
@@ -30,7 +33,7 @@ impl Evaluations {
     }
 
     /// Evaluates when one is due, logs it, and sets `state.stopped` when the mean return
-    /// reaches `stop_return` (the thesis stops there, §3.2).
+    /// reaches `stop_return` (the thesis stops there, §3.2); returns the result when it ran.
     pub fn run_if_due(
         &mut self,
         config: &LoopConfig,
@@ -38,9 +41,9 @@ impl Evaluations {
         agent: &dyn Agent,
         state: &mut LoopState,
         log: Option<&mut MetricsLog>,
-    ) -> Result<(), TrainError> {
+    ) -> Result<Option<EvalSummary>, TrainError> {
         if config.eval_every == 0 || state.step < self.last_due + config.eval_every {
-            return Ok(());
+            return Ok(None);
         }
         self.last_due = state.step - state.step % config.eval_every;
         let mut policy = policy_of(agent, state);
@@ -52,14 +55,22 @@ impl Evaluations {
         )?;
         let (mean, std) = mean_std(&results.returns);
         state.last_eval = Some(mean);
+        let success_rate = results.success_rate;
         if let Some(log) = log {
-            let success_rate = results.success_rate;
             log.eval(&EvalRecord { step: state.step, mean_return: mean, std_return: std, success_rate })?;
         }
         if config.stop_return.is_some_and(|t| mean >= t) {
             state.stopped = true;
         }
-        Ok(())
+        let lengths = &results.lengths;
+        let mean_length = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
+        Ok(Some(EvalSummary {
+            step: state.step,
+            mean_return: mean,
+            std_return: std,
+            mean_length,
+            success_rate,
+        }))
     }
 }
 
@@ -73,21 +84,55 @@ pub(super) fn policy_of(agent: &dyn Agent, state: &LoopState) -> Box<dyn crate::
     }
 }
 
-/// What the loop tells its caller after an episode (off-policy) or a rollout (on-policy).
-pub(super) fn progress(
-    config: &LoopConfig,
-    state: &LoopState,
+/// What the loop tells its caller: the counters of the state with what this call has seen
+/// (the last evaluation and update row, the newest checkpoint).
+pub(super) struct Reporter {
     start_step: u64,
-    last_return: f64,
-) -> Progress {
-    Progress {
-        step: state.step,
-        start_step,
-        total_steps: config.total_steps,
-        episodes: state.episodes,
-        last_return,
-        last_eval: state.last_eval,
-        q_overestimate: state.q_overestimate,
+    started: std::time::Instant,
+    total_steps: u64,
+    /// The last evaluation of this call.
+    pub evaluation: Option<EvalSummary>,
+    /// The last row of update metrics of this call.
+    pub update: Option<UpdateRecord>,
+    /// The step of the run directory's checkpoint.
+    pub checkpoint_step: Option<u64>,
+}
+
+impl Reporter {
+    /// The reporter of a call continuing `state` (a checkpoint found in `run` is the one the
+    /// state was loaded from).
+    pub fn new(
+        config: &LoopConfig,
+        state: &LoopState,
+        run: Option<&RunDir>,
+        started: std::time::Instant,
+    ) -> Self {
+        Self {
+            start_step: state.step,
+            started,
+            total_steps: config.total_steps,
+            evaluation: None,
+            update: None,
+            checkpoint_step: run.filter(|d| d.checkpoint().exists()).map(|_| state.step),
+        }
+    }
+
+    /// The report of `event` at the state's step.
+    pub fn report(&self, event: ProgressEvent, state: &LoopState, last_return: f64) -> Progress {
+        Progress {
+            event,
+            step: state.step,
+            start_step: self.start_step,
+            total_steps: self.total_steps,
+            episodes: state.episodes,
+            last_return,
+            last_eval: state.last_eval,
+            evaluation: self.evaluation,
+            update: self.update,
+            checkpoint_step: self.checkpoint_step,
+            seconds: self.started.elapsed().as_secs_f64(),
+            q_overestimate: state.q_overestimate,
+        }
     }
 }
 

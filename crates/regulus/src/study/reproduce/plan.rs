@@ -362,6 +362,45 @@ impl Budget {
         }
     }
 
+    /// A few hundred steps per run on 2×8 networks, two seeds, one evaluation episode: the
+    /// whole pipeline (every study, the report, the figures) in about a minute, to check a
+    /// setup end to end (a cluster, a scheduler of one's own). Its findings mean nothing.
+    pub fn smoke() -> Self {
+        let envs = [
+            "pendulum-balance",
+            "cartpole-balance",
+            "furuta-balance",
+            "pendulum-swingup",
+            "cartpole-swingup",
+            "furuta-swingup",
+            "robot-nav",
+        ];
+        let mut envs: Vec<EnvBudget> =
+            envs.iter().map(|e| EnvBudget::new(e, 300, Some(&[8, 8]), Some(16))).collect();
+        // A2C, REINFORCE and QAC have no batch size.
+        envs.push(EnvBudget::new(PG_ENV, 300, Some(&[8, 8]), None).with_evaluations(3));
+        Self {
+            name: "smoke".into(),
+            envs,
+            seeds: 2,
+            evaluations: 2,
+            eval_episodes: 1,
+            angle_step_deg: 15.0,
+            dp_episodes: 20,
+            success_episodes: 2,
+            swingup_episodes: 2,
+            gradient: GradientBudget {
+                policy_steps: 1_000,
+                fit_episodes: 10,
+                fit_steps: 50,
+                batches: 4,
+                episodes_per_batch: 2,
+            },
+            safety_agents: vec!["td3".into()],
+            sensor_rl_noise: SENSOR_NOISE.to_vec(),
+        }
+    }
+
     /// The budget of `env`'s runs, if it changes the preset's.
     pub fn env(&self, env: &str) -> Option<&EnvBudget> {
         self.envs.iter().find(|e| e.env == env)
