@@ -75,13 +75,14 @@ fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
 }
 
 /// The progress line: redrawn in place once a second on a terminal; on a pipe or a file, a
-/// line of its own every ten seconds (and at the end), so that a log reads line by line.
+/// line of its own at every 5 % of the run (and at the end), so that a log reads line by
+/// line. The rate is over the steps since the last line, not since the start (which the
+/// random warm-up would inflate).
 fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
     use std::io::IsTerminal;
     let started = std::time::Instant::now();
     let terminal = std::io::stderr().is_terminal();
-    let every = if terminal { 1.0 } else { 10.0 };
-    let mut last_print = 0.0;
+    let mut last: Option<(f64, u64)> = None;
     let mut warned = false;
     move |p: &Progress| {
         if let (Some(w), false, false) = (&p.q_overestimate, warned, quiet) {
@@ -89,19 +90,22 @@ fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
             eprintln!("\nwarning: {w}");
         }
         let now = started.elapsed().as_secs_f64();
-        if quiet || (now - last_print < every && p.step < p.total_steps) {
+        let (then, from) = last.unwrap_or((0.0, p.start_step));
+        let twentieth = |step: u64| step * 20 / p.total_steps.max(1);
+        let due = if terminal { now - then >= 1.0 } else { twentieth(p.step) > twentieth(from) };
+        if quiet || !(due || p.step >= p.total_steps) || (last.is_some() && p.step == from) {
             return ControlFlow::Continue(());
         }
-        last_print = now;
+        last = Some((now, p.step));
         let eval = p.last_eval.map(|e| format!(", last eval {e:.1}")).unwrap_or_default();
+        let rate = (p.step - from) as f64 / (now - then).max(1e-9);
         let line = format!(
-            "[{:>3.0}%] step {}/{} · episode {} · return {:.1}{eval} · {:.0} steps/s",
+            "[{:>3.0}%] step {}/{} · episode {} · return {:.1}{eval} · {rate:.0} steps/s",
             100.0 * p.step as f64 / p.total_steps as f64,
             p.step,
             p.total_steps,
             p.episodes,
             p.last_return,
-            (p.step - p.start_step) as f64 / now.max(1e-9)
         );
         if terminal {
             eprint!("\r{line}   ");

@@ -405,6 +405,10 @@ fn the_envs_table_lines_up_and_piped_progress_is_whole_lines() {
     let err = stderr(&o);
     assert!(!err.contains('\r'), "{err:?}");
     assert!(err.lines().any(|l| l.starts_with("[100%] step 600/600")), "{err}");
+    // One line per 5 % of the run (three 200-step episodes: 33 %, 67 %, 100 %), each step once.
+    let progress: Vec<&str> = err.lines().filter(|l| l.starts_with('[')).collect();
+    assert_eq!(progress.len(), 3, "{err}");
+    assert!(progress[0].starts_with("[ 33%] step 200/600"), "{err}");
 }
 
 #[test]

@@ -224,7 +224,7 @@ fn resuming_a_run_logged_before_mean_q2_pads_its_rows() {
     std::fs::create_dir_all(&path).unwrap();
     let old = "step,updates,loss,actor_loss,mean_q,grad_norm\n100,50,1.5,-2,-3.25,0.5\n300,250,1,-2,-3,0.5\n";
     std::fs::write(path.join("updates.csv"), old).unwrap();
-    let mut log = regulus::train::metrics::MetricsLog::open(&path, 200, 50).unwrap();
+    let mut log = regulus::train::metrics::MetricsLog::open(&path, 200, 50, None).unwrap();
     log.flush().unwrap();
     let text = std::fs::read_to_string(path.join("updates.csv")).unwrap();
     assert_eq!(text, "step,updates,loss,actor_loss,mean_q,grad_norm,mean_q2\n100,50,1.5,-2,-3.25,0.5,NaN\n");

@@ -429,6 +429,10 @@ struct A2cExtra {
 }
 
 impl Agent for A2c {
+    /// The rate of the next update, under the schedule.
+    fn diagnostics(&self, _step: u64) -> Vec<(&'static str, f64)> {
+        vec![("train/learning_rate", self.next_learning_rate())]
+    }
     fn name(&self) -> &'static str {
         "a2c"
     }

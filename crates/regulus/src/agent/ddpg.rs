@@ -217,6 +217,9 @@ impl Agent for Ddpg {
     fn on_episode_start(&mut self) {
         self.0.on_episode_start()
     }
+    fn diagnostics(&self, step: u64) -> Vec<(&'static str, f64)> {
+        self.0.diagnostics(step)
+    }
     fn policy(&self) -> Box<dyn Policy> {
         self.0.policy()
     }

@@ -275,6 +275,12 @@ impl Agent for Dqn {
     fn name(&self) -> &'static str {
         "dqn"
     }
+    fn diagnostics(&self, step: u64) -> Vec<(&'static str, f64)> {
+        vec![
+            ("train/learning_rate", self.config.learning_rate),
+            ("rollout/exploration_rate", self.epsilon(step)),
+        ]
+    }
     fn policy(&self) -> Box<dyn Policy> {
         Box::new(DqnPolicy::new(self.online.clone(), self.config.dueling, self.n_actions))
     }

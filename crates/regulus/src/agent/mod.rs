@@ -73,6 +73,12 @@ pub trait Agent: Send {
     /// action: agents with per-episode state (the Ornstein-Uhlenbeck exploration noise of
     /// DDPG and TD3) restart it here. The default does nothing.
     fn on_episode_start(&mut self) {}
+    /// Scalars worth watching while it trains besides its losses, under Stable-Baselines3's
+    /// TensorBoard tags (`train/learning_rate`, SAC's `train/entropy_coef`, DQN's
+    /// `rollout/exploration_rate`), at env step `step`. The default: none.
+    fn diagnostics(&self, _step: u64) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
 }
 
 /// A learner that acts one step at a time and learns from batches of a replay buffer (DQN,

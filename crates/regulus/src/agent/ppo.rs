@@ -490,6 +490,9 @@ impl Agent for Ppo {
     fn name(&self) -> &'static str {
         "ppo"
     }
+    fn diagnostics(&self, _step: u64) -> Vec<(&'static str, f64)> {
+        vec![("train/learning_rate", self.config.learning_rate)]
+    }
     fn policy(&self) -> Box<dyn Policy> {
         Box::new(self.snapshot())
     }

@@ -299,6 +299,9 @@ impl Sac {
 }
 
 impl Agent for Sac {
+    fn diagnostics(&self, _step: u64) -> Vec<(&'static str, f64)> {
+        vec![("train/learning_rate", self.config.learning_rate), ("train/entropy_coef", self.ent_coef())]
+    }
     fn name(&self) -> &'static str {
         "sac"
     }

@@ -809,6 +809,9 @@ impl Agent for Td3 {
     fn name(&self) -> &'static str {
         self.name
     }
+    fn diagnostics(&self, _step: u64) -> Vec<(&'static str, f64)> {
+        vec![("train/learning_rate", self.config.learning_rate)]
+    }
     /// Restarts the Ornstein-Uhlenbeck process at 0 (SB3's `reset` of its action noise at
     /// every episode start); Gaussian noise has no state.
     fn on_episode_start(&mut self) {

@@ -2,8 +2,10 @@
 //! `warnings.csv` (diagnostics the loop raised, each once per run).
 //!
 //! On resume, rows after the checkpoint's step are dropped first, so a resumed run's logs
-//! read as if it had never stopped.
+//! read as if it had never stopped. With `loop.tensorboard` (the default) the same metrics
+//! also go to TensorBoard's event files in `tb/` ([`super::board`]).
 
+use super::board::{Board, UpdateTags};
 use super::{io_err, QOverestimate, TrainError};
 use crate::agent::UpdateStats;
 use std::fs::{File, OpenOptions};
@@ -91,14 +93,17 @@ pub struct EvalRecord {
     pub std_return: f64,
     /// The share of episodes that reached the task's goal, on tasks with one.
     pub success_rate: Option<f64>,
+    /// Mean episode length in steps (TensorBoard's `eval/mean_ep_length`; not in the CSV).
+    pub mean_length: f64,
 }
 
-/// The CSV logs of a run.
+/// The CSV logs of a run, and its TensorBoard events.
 pub struct MetricsLog {
     episodes: BufWriter<File>,
     updates: BufWriter<File>,
     evaluations: BufWriter<File>,
     warnings: BufWriter<File>,
+    board: Option<Board>,
 }
 
 const EPISODES: (&str, &str) = ("episodes.csv", "step,episode,return,length,terminated,interventions");
@@ -111,8 +116,14 @@ const WARNINGS: (&str, &str) = ("warnings.csv", "step,updates,warning,critic,mea
 impl MetricsLog {
     /// Opens the logs in `dir`, keeping rows up to `resume_step` (0 for a new run) and, of
     /// `updates.csv`, the rows of at most `logged_updates` updates (a row of a partial window,
-    /// written when the run stopped, is dropped: the resumed run completes that window).
-    pub fn open(dir: &Path, resume_step: u64, logged_updates: u64) -> Result<Self, TrainError> {
+    /// written when the run stopped, is dropped: the resumed run completes that window); with
+    /// `board`, the TensorBoard events too, their update rows named as it says.
+    pub fn open(
+        dir: &Path,
+        resume_step: u64,
+        logged_updates: u64,
+        board: Option<UpdateTags>,
+    ) -> Result<Self, TrainError> {
         let open = |(name, header): (&str, &str)| -> Result<BufWriter<File>, TrainError> {
             let path = dir.join(name);
             let mut kept = vec![header.to_string()];
@@ -137,11 +148,21 @@ impl MetricsLog {
                 .map_err(io_err(format!("opening {}", path.display())))?;
             Ok(BufWriter::new(file))
         };
+        let episodes = open(EPISODES)?;
+        let board = match board {
+            Some(tags) => {
+                let tb = dir.join("tb");
+                let io = io_err(format!("writing the TensorBoard events in {}", tb.display()));
+                Some(Board::open(dir, resume_step, tags, kept_episodes(&dir.join(EPISODES.0))?).map_err(io)?)
+            }
+            None => None,
+        };
         Ok(Self {
-            episodes: open(EPISODES)?,
+            episodes,
             updates: open(UPDATES)?,
             evaluations: open(EVALUATIONS)?,
             warnings: open(WARNINGS)?,
+            board,
         })
     }
 
@@ -152,11 +173,19 @@ impl MetricsLog {
             "{},{},{},{},{},{}",
             r.step, r.episode, r.episode_return, r.length, r.terminated, r.interventions
         )
-        .map_err(io_err("writing episodes.csv"))
+        .map_err(io_err("writing episodes.csv"))?;
+        self.on_board(|b| b.episode(r.step, r.episode_return, r.length))
     }
 
     /// Appends an update row.
     pub fn update(&mut self, r: &UpdateRecord) -> Result<(), TrainError> {
+        self.partial_update(r)?;
+        self.on_board(|b| b.update(r.step, r.updates, r.loss, r.actor_loss, r.mean_q))
+    }
+
+    /// Appends the row of a window cut short by the run's end: to `updates.csv` only, which a
+    /// resumed run drops it from (the events never show it, so they need no such care).
+    pub fn partial_update(&mut self, r: &UpdateRecord) -> Result<(), TrainError> {
         let q2 = r.mean_q2.unwrap_or(f64::NAN);
         writeln!(
             self.updates,
@@ -166,11 +195,32 @@ impl MetricsLog {
         .map_err(io_err("writing updates.csv"))
     }
 
+    /// The agent's own scalars and the Q bound, at an update row's `step` (TensorBoard only).
+    pub fn update_extras(
+        &mut self,
+        step: u64,
+        scalars: &[(&'static str, f64)],
+        q_bound: Option<f64>,
+    ) -> Result<(), TrainError> {
+        self.on_board(|b| {
+            b.scalars(step, scalars)?;
+            q_bound.map_or(Ok(()), |bound| b.q_bound(step, bound))
+        })
+    }
+
     /// Appends an evaluation row.
     pub fn eval(&mut self, r: &EvalRecord) -> Result<(), TrainError> {
         let success = r.success_rate.unwrap_or(f64::NAN);
         writeln!(self.evaluations, "{},{},{},{success}", r.step, r.mean_return, r.std_return)
-            .map_err(io_err("writing evaluations.csv"))
+            .map_err(io_err("writing evaluations.csv"))?;
+        self.on_board(|b| b.evaluation(r.step, r.mean_return, r.mean_length))
+    }
+
+    fn on_board(&mut self, write: impl FnOnce(&mut Board) -> std::io::Result<()>) -> Result<(), TrainError> {
+        match self.board.as_mut() {
+            Some(board) => write(board).map_err(io_err("writing the TensorBoard events")),
+            None => Ok(()),
+        }
     }
 
     /// Appends the over-estimation warning (`mean_q_above_bound`).
@@ -188,6 +238,20 @@ impl MetricsLog {
         self.episodes.flush().map_err(io_err("writing episodes.csv"))?;
         self.updates.flush().map_err(io_err("writing updates.csv"))?;
         self.evaluations.flush().map_err(io_err("writing evaluations.csv"))?;
-        self.warnings.flush().map_err(io_err("writing warnings.csv"))
+        self.warnings.flush().map_err(io_err("writing warnings.csv"))?;
+        self.on_board(|b| b.flush())
     }
+}
+
+/// The (return, length) of the episodes `episodes.csv` holds.
+fn kept_episodes(path: &Path) -> Result<Vec<(f64, u64)>, TrainError> {
+    let text = std::fs::read_to_string(path).map_err(io_err(format!("reading {}", path.display())))?;
+    Ok(text
+        .lines()
+        .skip(1)
+        .filter_map(|line| {
+            let mut cells = line.split(',').skip(2);
+            Some((cells.next()?.parse().ok()?, cells.next()?.parse().ok()?))
+        })
+        .collect())
 }

@@ -10,6 +10,7 @@
 //! [`run`] builds a whole run (env, agent, directory) from a [`run::TrainConfig`];
 //! [`overrides`] applies `--set KEY=VALUE` to one.
 
+pub mod board;
 pub mod checkpoint;
 pub mod interrupt;
 pub mod metrics;
@@ -19,6 +20,7 @@ pub mod overrides;
 pub mod presets;
 pub mod run;
 mod shared;
+pub mod tensorboard;
 
 use crate::env::{Env, EnvError, Space};
 use crate::policy::Policy;
@@ -66,6 +68,9 @@ pub struct LoopConfig {
     /// checkpoint and the policy (and its export) applies them frozen. Default false; on-policy
     /// agents have their own `normalize_observations`.
     pub normalize_observations: bool,
+    /// Write TensorBoard event files in `tb/` beside the CSV logs (Stable-Baselines3's tag
+    /// names; see [`board`]). Default true.
+    pub tensorboard: bool,
 }
 
 impl Default for LoopConfig {
@@ -83,6 +88,7 @@ impl Default for LoopConfig {
             checkpoint_at_eval: false,
             log_updates_every: 100,
             normalize_observations: false,
+            tensorboard: true,
         }
     }
 }

@@ -29,6 +29,7 @@
 //! after an evaluation, and the final one of an interrupted run, also record the open
 //! episode (its reset seed and actions), which resume replays to rebuild the env's state.
 
+use super::board::UpdateTags;
 use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations, Reporter};
@@ -63,7 +64,9 @@ pub fn train(
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
         return Ok(shared::summary(state, start_step, false, started));
     }
-    let mut log = shared::open_log(run, state)?;
+    // DQN's is the one value-based update; the others learn an actor and a critic.
+    let tags = if agent.name() == "dqn" { UpdateTags::ValueBased } else { UpdateTags::ActorCritic };
+    let mut log = shared::open_log(run, state, config, tags)?;
     match (&state.obs_rms, config.normalize_observations) {
         (None, true) => state.obs_rms = Some(RunningMeanStd::new(env.observation_space().dim())),
         (Some(_), false) => {
@@ -355,7 +358,7 @@ impl UpdateWindow {
     /// checked against the bound, since its updates are checked when the window completes.
     fn log_partial(&self, log: Option<&mut MetricsLog>) -> Result<(), TrainError> {
         match log {
-            Some(log) if !self.pending.is_empty() => log.update(&UpdateRecord::mean(&self.pending)),
+            Some(log) if !self.pending.is_empty() => log.partial_update(&UpdateRecord::mean(&self.pending)),
             _ => Ok(()),
         }
     }
@@ -389,13 +392,15 @@ impl UpdateWindow {
         }
         let row = UpdateRecord::mean(&self.pending);
         self.pending.clear();
+        let bound = self.reward_bound.and_then(|r| agent.q_bound(r));
         if let Some(log) = log.as_deref_mut() {
             log.update(&row)?;
+            log.update_extras(row.step, &agent.diagnostics(row.step), bound)?;
         }
         if state.q_overestimate.is_some() {
             return Ok(Some(row));
         }
-        let Some(bound) = self.reward_bound.and_then(|r| agent.q_bound(r)) else {
+        let Some(bound) = bound else {
             return Ok(Some(row));
         };
         let over = [(1, Some(row.mean_q)), (2, row.mean_q2)]

@@ -39,6 +39,7 @@
 //! where it stopped (its resume starts new episodes there). Likewise the final checkpoint:
 //! continuing a finished run with more steps restarts the episodes at that point.
 
+use super::board::UpdateTags;
 use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations, Reporter};
@@ -79,7 +80,7 @@ pub fn train(
     }
     let spec = agent.rollout_spec();
     check_shapes(envs, agent, &spec)?;
-    let mut log = shared::open_log(run, state)?;
+    let mut log = shared::open_log(run, state, config, UpdateTags::OnPolicy)?;
     let mut collector =
         Collector::new(&spec, agent.obs_dim(), agent.act_dim(), agent.discrete_actions().is_some());
     collector.restart(envs, agent, state)?;
@@ -102,15 +103,21 @@ pub fn train(
         state.updates += update.gradient_steps;
         let record =
             UpdateRecord { step: state.step, updates: state.updates, ..UpdateRecord::from(update.stats) };
-        if spec.rollouts_per_row <= 1 {
+        let row = if spec.rollouts_per_row <= 1 {
             log.as_mut().map(|l| l.update(&record)).transpose()?;
-            reporter.update = Some(record);
+            Some(record)
         } else {
             // A window of rollouts makes a row; the open window travels in the checkpoint.
             state.pending_updates.push(record);
-            if state.pending_updates.len() >= spec.rollouts_per_row {
-                reporter.update = Some(close_window(state, log.as_mut())?);
-            }
+            (state.pending_updates.len() >= spec.rollouts_per_row)
+                .then(|| close_window(state, log.as_mut()))
+                .transpose()?
+        };
+        if let Some(row) = row {
+            reporter.update = Some(row);
+            log.as_mut()
+                .map(|l| l.update_extras(row.step, &agent.diagnostics(row.step), None))
+                .transpose()?;
         }
         // 4. Evaluate.
         let evaluated = evaluations.run_if_due(config, eval_env, agent, state, log.as_mut())?;

@@ -1,8 +1,9 @@
 //! A training run as a whole: the resolved config, building env and agent from it, the run
 //! directory, resuming, and loading a trained policy back.
 //!
-//! A run directory holds `config.toml` (the full resolved config), `checkpoint.bin`, and the
-//! metric logs `episodes.csv`, `updates.csv`, `evaluations.csv` and `warnings.csv`.
+//! A run directory holds `config.toml` (the full resolved config), `checkpoint.bin`, the
+//! metric logs `episodes.csv`, `updates.csv`, `evaluations.csv` and `warnings.csv`, and
+//! TensorBoard's event files in `tb/` (unless `loop.tensorboard = false`).
 //!
 //! **Seeds.** A run's `seed` seeds the loop's generator (warm-up actions, episode resets,
 //! replay sampling); the agent's own generator (network initialization, exploration noise,
@@ -554,7 +555,12 @@ pub fn resume(
 ) -> Result<TrainSummary, TrainError> {
     let mut config = read_config(dir)?;
     let lock = DirLock::acquire(dir)?;
-    files::remove_stale_temps(dir).map_err(io_err(format!("cleaning up {}", dir.display())))?;
+    // The event files' rewrites (tb/, tb/q_bound/) are atomic too, and may leave temps.
+    for d in [dir.to_path_buf(), dir.join("tb"), dir.join("tb").join("q_bound")] {
+        if d.is_dir() {
+            files::remove_stale_temps(&d).map_err(io_err(format!("cleaning up {}", d.display())))?;
+        }
+    }
     if let Some(steps) = total_steps {
         config.loop_config.total_steps = steps;
         // Checked before anything is written, so a bad request leaves the run as it was.

@@ -1,6 +1,7 @@
 //! The pieces both training loops share: the periodic evaluation with its stop criterion,
 //! the progress report, the final checkpoint and the summary.
 
+use super::board::UpdateTags;
 use super::checkpoint;
 use super::metrics::UpdateRecord;
 use super::metrics::{EvalRecord, MetricsLog};
@@ -13,9 +14,15 @@ use crate::replay::ReplayBuffer;
 
 /// Opens the run directory's logs (none without a run directory), keeping the rows up to
 /// the step the run continues from.
-pub(super) fn open_log(run: Option<&RunDir>, state: &LoopState) -> Result<Option<MetricsLog>, TrainError> {
+pub(super) fn open_log(
+    run: Option<&RunDir>,
+    state: &LoopState,
+    config: &LoopConfig,
+    tags: UpdateTags,
+) -> Result<Option<MetricsLog>, TrainError> {
     let logged_updates = state.updates - state.pending_updates.len() as u64;
-    run.map(|dir| MetricsLog::open(&dir.path, state.step, logged_updates)).transpose()
+    let board = config.tensorboard.then_some(tags);
+    run.map(|dir| MetricsLog::open(&dir.path, state.step, logged_updates, board)).transpose()
 }
 
 /// Evaluations every `eval_every` env steps: `eval_episodes` deterministic episodes of the
@@ -56,14 +63,21 @@ impl Evaluations {
         let (mean, std) = mean_std(&results.returns);
         state.last_eval = Some(mean);
         let success_rate = results.success_rate;
+        let lengths = &results.lengths;
+        let mean_length = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
         if let Some(log) = log {
-            log.eval(&EvalRecord { step: state.step, mean_return: mean, std_return: std, success_rate })?;
+            let record = EvalRecord {
+                step: state.step,
+                mean_return: mean,
+                std_return: std,
+                success_rate,
+                mean_length,
+            };
+            log.eval(&record)?;
         }
         if config.stop_return.is_some_and(|t| mean >= t) {
             state.stopped = true;
         }
-        let lengths = &results.lengths;
-        let mean_length = lengths.iter().sum::<usize>() as f64 / lengths.len().max(1) as f64;
         Ok(Some(EvalSummary {
             step: state.step,
             mean_return: mean,
