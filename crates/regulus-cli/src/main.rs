@@ -8,6 +8,7 @@ mod lqr;
 mod plot;
 mod plot_robot;
 mod reproduce;
+mod runs;
 mod simulate;
 mod solve;
 mod study;
@@ -42,6 +43,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained run's deterministic policy.
     Eval(train::EvalArgs),
+    /// List the run directories under a directory: env, agent, steps, last evaluation, status.
+    Runs(runs::RunsArgs),
     /// Run a policy in an env and write the trajectory as CSV and/or a plot.
     Simulate(simulate::SimulateArgs),
     /// Export a trained policy, the hybrid LQR + RL controller or the LQR as ONNX or as C.
@@ -90,6 +93,7 @@ fn main() {
         Command::Study(args) => study::run_study(args),
         Command::Train(args) => train::run(args),
         Command::Eval(args) => train::eval(args),
+        Command::Runs(args) => runs::run(args),
         Command::Export(args) => export::run(args),
     };
     if regulus::train::interrupt::stop_requested() {

@@ -483,3 +483,44 @@ fn reproduce_smoke_is_a_scale_of_its_own() {
         assert!(!o.status.success() && stderr(&o).contains("cannot be used with"), "{}", stderr(&o));
     }
 }
+
+#[test]
+fn runs_lists_finished_and_resumable_runs_under_a_directory() {
+    let dir = temp_dir("runs-list");
+    let train = |name: &str, extra: &[&str]| {
+        let out = dir.join("sweep").join(name);
+        let mut a = vec!["train", "--quiet", "--env", "Pendulum-v1", "--agent", "td3", "--steps", "400"];
+        a.extend_from_slice(&["--set", "td3.hidden=[8]", "--set", "loop.learning_starts=100"]);
+        a.extend_from_slice(&["--set", "loop.eval_every=200"]);
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        let o = regulus(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    train("done", &[]);
+    train("short", &["--seed", "3"]);
+    // Asking for more steps than the run has taken leaves it resumable.
+    let short = dir.join("sweep").join("short");
+    let config = std::fs::read_to_string(short.join("config.toml")).unwrap();
+    std::fs::write(short.join("config.toml"), config.replace("total_steps = 400", "total_steps = 800"))
+        .unwrap();
+    let o = regulus(&["runs", dir.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{rows:?}");
+    assert_eq!(rows[0]["status"], "finished");
+    assert_eq!(rows[0]["steps"], 400);
+    assert_eq!(rows[0]["agent"], "td3");
+    assert!(rows[0]["last_eval"].as_f64().unwrap() < 0.0);
+    assert_eq!(rows[1]["status"], "resumable");
+    let counts = (rows[1]["steps"].as_u64(), rows[1]["total_steps"].as_u64(), rows[1]["seed"].as_u64());
+    assert_eq!(counts, (Some(400), Some(800), Some(3)));
+    let o = regulus(&["runs", dir.to_str().unwrap()]);
+    let table = stdout(&o);
+    assert!(table.lines().next().unwrap().starts_with("run"), "{table}");
+    assert!(table.contains("400/400") && table.contains("400/800") && table.contains("resumable"), "{table}");
+    let o = regulus(&["runs", dir.join("nowhere").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("is not a directory"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

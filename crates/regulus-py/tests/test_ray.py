@@ -237,3 +237,16 @@ def test_a_killed_task_continues_from_the_runs_last_checkpoint(cluster, tmp_path
     assert summaries[0]["start_step"] >= 2000, f"the retry started over: {summaries[0]}"
     for f in RUN_FILES:
         assert filecmp.cmp(straight / f, tmp_path / "ray" / "runs" / "pendulum.td3" / f, shallow=False), f
+
+
+def test_a_trial_takes_one_cpu_unless_its_config_asks_for_more():
+    assert regulus.tune._resources({}) == {"cpu": 1}
+    assert regulus.tune._resources({"threads": 2}) == {"cpu": 2}
+    for bad in (0, -1, 1.5, "2"):
+        with pytest.raises(ValueError, match="threads"):
+            regulus.tune._resources({"threads": bad})
+    with pytest.raises(ValueError, match="'agent'"):
+        regulus.tune._split({"env": "Pendulum-v1"})
+    # Every other key is a --set override; the trainable checkpoints at every evaluation.
+    assert regulus.tune._split({"env": "e", "agent": "a", "seed": 1, "td3.batch_size": 64}) == {
+        "td3.batch_size": 64, "loop.checkpoint_at_eval": True}

@@ -170,3 +170,13 @@ pub fn decode(bytes: &[u8], agent: &mut dyn Agent, with_replay: bool) -> Result<
     };
     Ok(Restored { state: header.state, replay })
 }
+
+/// The loop state a checkpoint holds (its checksum verified), without building the agent:
+/// what a listing of runs reads.
+pub fn read_state(path: &Path) -> Result<LoopState, TrainError> {
+    let fail = |message: String| TrainError::Checkpoint { path: path.to_path_buf(), message };
+    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+    let [header, _, _] = verified_sections(&bytes).map_err(fail)?;
+    let header: Header = serde_json::from_slice(header).map_err(|e| fail(format!("corrupt header: {e}")))?;
+    Ok(header.state)
+}
