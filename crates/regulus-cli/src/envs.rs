@@ -6,6 +6,7 @@ use serde_json::{json, Value};
 
 /// Flags of `regulus envs`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus envs --json")]
 pub struct EnvsArgs {
     /// Print JSON instead of a table.
     #[arg(long)]

@@ -17,6 +17,7 @@ pub enum Format {
 
 /// Flags of `regulus export`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus export --run runs/cartpole-dqn --format onnx --out cartpole.onnx")]
 pub struct ExportArgs {
     /// The run directory made by `regulus train`.
     #[arg(long, conflicts_with = "policy")]
@@ -45,6 +46,9 @@ pub struct ExportArgs {
     /// Replace files that already exist.
     #[arg(long)]
     force: bool,
+    /// Print what was written as JSON on stdout (files, observation size, actions, law).
+    #[arg(long)]
+    json: bool,
 }
 
 /// Runs `regulus export`.
@@ -59,6 +63,16 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     };
     let written = export::write(&controller, format, &args.out, args.force)?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    if args.json {
+        let report = serde_json::json!({
+            "files": names,
+            "obs_dim": controller.obs_dim(),
+            "actions": controller.action_names,
+            "law": describe(&controller),
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
     println!(
         "wrote {}: {} observation values -> {} ({})",
         names.join(" and "),

@@ -12,6 +12,9 @@ use std::path::PathBuf;
 
 /// Flags of `regulus lqe`.
 #[derive(clap::Args)]
+#[command(
+    after_help = "Example: regulus lqe --env cartpole-balance --discrete --measure x,theta --qn 1 --rn 0.01"
+)]
 pub struct LqeArgs {
     /// Env id (a *-balance or *-swingup env).
     #[arg(long)]

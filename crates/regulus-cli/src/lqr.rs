@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 /// Flags of `regulus lqr`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus lqr --env cartpole-balance --discrete")]
 pub struct LqrArgs {
     /// Env id (a *-balance or *-swingup env).
     #[arg(long)]

@@ -1,5 +1,6 @@
 //! The `regulus` command: parses flags and config files, calls the library, prints results.
 
+mod compare;
 mod env_file;
 mod envs;
 mod export;
@@ -45,6 +46,8 @@ enum Command {
     Eval(train::EvalArgs),
     /// List the run directories under a directory: env, agent, steps, last evaluation, status.
     Runs(runs::RunsArgs),
+    /// Compare runs: learning curves grouped over seeds with 95 % bands, and a final table.
+    Compare(compare::CompareArgs),
     /// Run a policy in an env and write the trajectory as CSV and/or a plot.
     Simulate(simulate::SimulateArgs),
     /// Export a trained policy, the hybrid LQR + RL controller or the LQR as ONNX or as C.
@@ -94,6 +97,7 @@ fn main() {
         Command::Train(args) => train::run(args),
         Command::Eval(args) => train::eval(args),
         Command::Runs(args) => runs::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Export(args) => export::run(args),
     };
     if regulus::train::interrupt::stop_requested() {

@@ -14,6 +14,7 @@ use std::time::Instant;
 
 /// Flags of `regulus reproduce`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus reproduce --only roa,stability --out out/reproduce")]
 pub struct ReproduceArgs {
     /// Three seeds per study on budgets that fit about fifteen minutes of two cores (the default).
     #[arg(long, conflicts_with = "full")]

@@ -22,9 +22,9 @@ pub struct RunsArgs {
 
 /// How deep below DIR run directories are looked for (a reproduction's are at `runs/NAME`,
 /// a Tune trial's at `TRIAL/run`).
-const DEPTH: usize = 4;
+pub(crate) const DEPTH: usize = 4;
 
-fn find(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) {
+pub(crate) fn find(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) {
     if dir.join("config.toml").is_file() {
         out.push(dir.to_path_buf());
         return;

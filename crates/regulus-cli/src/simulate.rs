@@ -14,6 +14,7 @@ use std::path::PathBuf;
 
 /// Flags of `regulus simulate`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus simulate --env cartpole-balance --policy lqr --plot cartpole.png")]
 pub struct SimulateArgs {
     /// Env id (see `regulus envs`).
     #[arg(long)]
@@ -55,6 +56,10 @@ pub struct SimulateArgs {
     /// Write the trajectory here as CSV (`-`: to standard output).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Print the summary as JSON on stdout (env, steps, total_reward, ending, and the shield's
+    /// corrections); messages stay on stderr. Not with `--out -`.
+    #[arg(long)]
+    json: bool,
     /// Draw the states and the action over time (PNG or SVG, by extension).
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -105,6 +110,9 @@ pub fn trajectory_csv(env: &dyn Env, trajectory: &Trajectory) -> String {
 
 /// Runs `regulus simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
+    if args.json && args.out.as_ref().is_some_and(|p| p.as_os_str() == "-") {
+        bail!("--json and --out - would both write to standard output; write the CSV to a file");
+    }
     let run_dir = std::path::Path::new(&args.policy);
     let (mut env, mut policy, env_config, trained) = if run_dir.join("config.toml").exists() {
         let regulus::train::run::TrainedRun { policy, env, config } =
@@ -191,18 +199,30 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     let last = trajectory.steps.last();
+    let ending = match last {
+        Some(s) if s.terminated => "terminated",
+        Some(s) if s.truncated => "truncated (time limit)",
+        _ => "stopped at --steps",
+    };
+    let shielded: Vec<bool> = trajectory.steps.iter().filter_map(|s| s.shield_corrected).collect();
+    if args.json {
+        let corrected = shielded.iter().filter(|c| **c).count();
+        let report = serde_json::json!({
+            "env": args.env,
+            "steps": trajectory.steps.len(),
+            "total_reward": trajectory.total_reward(),
+            "ending": ending.split(' ').next(),
+            "shield_corrected": (!shielded.is_empty()).then_some(corrected),
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
     let mut summary = format!(
-        "{}: {} steps, total reward {:.4}, {}",
+        "{}: {} steps, total reward {:.4}, {ending}",
         args.env,
         trajectory.steps.len(),
-        trajectory.total_reward(),
-        match last {
-            Some(s) if s.terminated => "terminated",
-            Some(s) if s.truncated => "truncated (time limit)",
-            _ => "stopped at --steps",
-        }
+        trajectory.total_reward()
     );
-    let shielded: Vec<bool> = trajectory.steps.iter().filter_map(|s| s.shield_corrected).collect();
     if !shielded.is_empty() {
         let corrected = shielded.iter().filter(|c| **c).count();
         let _ = write!(summary, ", the shield corrected {corrected} of {} actions", shielded.len());

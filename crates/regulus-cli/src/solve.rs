@@ -21,6 +21,7 @@ use serde_json::{json, Value};
 
 /// Solve a finite MDP and print its values and policy.
 #[derive(clap::Args, Debug, Clone)]
+#[command(after_help = "Example: regulus solve --mdp gridworld --method q-learning --iterations 5000")]
 pub struct SolveArgs {
     /// `gridworld` (the slides' 4×4 gridworld) or a file: a graph MDP (`.csv` adjacency
     /// matrix, or `.toml` with a `matrix`), or a gridworld (`.toml` with a `map`, or a `.txt`

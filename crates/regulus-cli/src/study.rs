@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 /// Flags of `regulus study`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus study dp-vs-dqn --out out/dp-vs-dqn")]
 pub struct StudyArgs {
     /// The study: `dp-vs-dqn` (thesis §3.1, Figs. 9–10).
     name: String,

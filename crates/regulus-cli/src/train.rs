@@ -12,6 +12,9 @@ use std::path::PathBuf;
 
 /// Flags of `regulus train`.
 #[derive(clap::Args)]
+#[command(
+    after_help = "Example: regulus train --env CartPole-v1 --agent dqn --seed 1 --out runs/cartpole-dqn"
+)]
 pub struct TrainArgs {
     /// Env id (see `regulus envs`); not needed with --resume.
     #[arg(long)]
@@ -40,6 +43,10 @@ pub struct TrainArgs {
     /// Print no progress.
     #[arg(long)]
     quiet: bool,
+    /// Print the summary as JSON on stdout (steps, episodes, seconds, last_eval, stopped_early,
+    /// interrupted, run_dir), and no progress; messages stay on stderr.
+    #[arg(long)]
+    json: bool,
 }
 
 fn config_of(args: &TrainArgs) -> Result<TrainConfig> {
@@ -118,15 +125,16 @@ fn reporter(quiet: bool) -> impl FnMut(&Progress) -> ControlFlow<()> {
 
 /// Runs `regulus train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
+    let quiet = args.quiet || args.json;
     let summary = if let Some(dir) = &args.resume {
-        run::resume(dir, args.steps, &mut reporter(args.quiet))?
+        run::resume(dir, args.steps, &mut reporter(quiet))?
     } else {
         let config = config_of(args)?;
         let out = args.out.clone().context("give --out DIR for the run directory")?;
-        run::start(&config, &out, &mut reporter(args.quiet))?
+        run::start(&config, &out, &mut reporter(quiet))?
     };
     let dir = args.resume.clone().or(args.out.clone()).expect("one of them is set");
-    if !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+    if !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         // Ends the line the progress was redrawn on.
         eprintln!();
     }
@@ -139,15 +147,29 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     } else {
         format!("{:.0} steps/s", taken as f64 / summary.seconds.max(1e-9))
     };
-    println!(
-        "{} steps, {} episodes in {:.1} s ({rate}){}{}; run directory {}",
-        summary.steps,
-        summary.episodes,
-        summary.seconds,
-        summary.last_eval.map(|e| format!(", last evaluation {e:.2}")).unwrap_or_default(),
-        if summary.stopped_early { " (stopped at the return threshold)" } else { "" },
-        dir.display()
-    );
+    if args.json {
+        let report = json!({
+            "steps": summary.steps,
+            "start_step": summary.start_step,
+            "episodes": summary.episodes,
+            "seconds": summary.seconds,
+            "last_eval": summary.last_eval,
+            "stopped_early": summary.stopped_early,
+            "interrupted": summary.interrupted,
+            "run_dir": dir,
+        });
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{} steps, {} episodes in {:.1} s ({rate}){}{}; run directory {}",
+            summary.steps,
+            summary.episodes,
+            summary.seconds,
+            summary.last_eval.map(|e| format!(", last evaluation {e:.2}")).unwrap_or_default(),
+            if summary.stopped_early { " (stopped at the return threshold)" } else { "" },
+            dir.display()
+        );
+    }
     if let Some(w) = &summary.q_overestimate {
         eprintln!("warning: {w} (recorded in {})", dir.join("warnings.csv").display());
     }
@@ -163,6 +185,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 
 /// Flags of `regulus eval`.
 #[derive(clap::Args)]
+#[command(after_help = "Example: regulus eval --run runs/cartpole-dqn --episodes 20 --json")]
 pub struct EvalArgs {
     /// The run directory.
     #[arg(long)]

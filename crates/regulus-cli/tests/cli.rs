@@ -524,3 +524,150 @@ fn runs_lists_finished_and_resumable_runs_under_a_directory() {
     assert!(!o.status.success() && stderr(&o).contains("is not a directory"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_commands_help_ends_with_an_example() {
+    let commands = [
+        "envs",
+        "lqr",
+        "lqe",
+        "solve",
+        "reproduce",
+        "study",
+        "train",
+        "eval",
+        "runs",
+        "compare",
+        "simulate",
+        "export",
+    ];
+    for command in commands {
+        let o = regulus(&[command, "--help"]);
+        assert!(o.status.success(), "{command}: {}", stderr(&o));
+        let help = stdout(&o);
+        let example = help.lines().find_map(|l| l.strip_prefix("Example: regulus "));
+        let example = example.unwrap_or_else(|| panic!("{command} --help has no example:\n{help}"));
+        assert!(example.starts_with(&format!("{command} ")), "{example}");
+        // The examples that write nothing and train nothing are run as they stand.
+        if ["envs", "lqr", "lqe", "solve"].contains(&command) {
+            let args: Vec<&str> = example.split_whitespace().collect();
+            let o = regulus(&args);
+            assert!(o.status.success(), "`regulus {example}`: {}", stderr(&o));
+        }
+    }
+}
+
+#[test]
+fn compare_groups_runs_over_seeds_and_tables_their_final_values() {
+    let dir = temp_dir("compare");
+    let mut last_evals = std::collections::BTreeMap::<String, Vec<f64>>::new();
+    for lr in ["0.001", "0.0003"] {
+        for seed in ["0", "1"] {
+            let out = dir.join(format!("lr{lr}-s{seed}"));
+            let lr_set = format!("td3.learning_rate={lr}");
+            let o = regulus(&[
+                "train",
+                "--quiet",
+                "--env",
+                "Pendulum-v1",
+                "--agent",
+                "td3",
+                "--steps",
+                "600",
+                "--seed",
+                seed,
+                "--set",
+                "td3.hidden=[8]",
+                "--set",
+                "loop.learning_starts=100",
+                "--set",
+                "loop.eval_every=200",
+                "--set",
+                "loop.eval_episodes=1",
+                "--set",
+                &lr_set,
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let evals = std::fs::read_to_string(out.join("evaluations.csv")).unwrap();
+            let last: f64 = evals.lines().last().unwrap().split(',').nth(1).unwrap().parse().unwrap();
+            last_evals.entry(lr.to_string()).or_default().push(last);
+        }
+    }
+    let (png, csv) = (dir.join("c.png"), dir.join("c.csv"));
+    let o = regulus(&[
+        "compare",
+        dir.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    let rows: Vec<&str> = table.lines().filter(|l| l.starts_with("| td3.learning_rate")).collect();
+    assert_eq!(rows.len(), 2, "two groups of two seeds:\n{table}");
+    for row in rows {
+        let lr = row.trim_start_matches("| td3.learning_rate = ").split(' ').next().unwrap();
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells[2], "2", "{row}");
+        let finals = &last_evals[lr];
+        let mean = (finals[0] + finals[1]) / 2.0;
+        assert!(cells[3].starts_with(&format!("{mean:.1} [")), "{row}: mean {mean:.1}");
+    }
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    // Every run's evaluations at 200, 400 and 600: 4 runs × 3 rows under the header.
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 1 + 4 * 3);
+    let o = regulus(&["compare", dir.to_str().unwrap(), "--metric", "nope"]);
+    assert!(!o.status.success() && stderr(&o).contains("eval/mean_reward"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn json_is_alone_on_stdout_for_every_command_that_has_it() {
+    let dir = temp_dir("json-everywhere");
+    let run = dir.join("run");
+    let run = run.to_str().unwrap();
+    let train = [
+        "train",
+        "--json",
+        "--env",
+        "Pendulum-v1",
+        "--agent",
+        "td3",
+        "--steps",
+        "300",
+        "--set",
+        "td3.hidden=[8]",
+        "--set",
+        "loop.learning_starts=100",
+        "--set",
+        "loop.eval_every=100",
+        "--set",
+        "loop.eval_episodes=1",
+        "--out",
+        run,
+    ];
+    let onnx = dir.join("p.onnx");
+    let commands: Vec<Vec<&str>> = vec![
+        train.to_vec(),
+        vec!["envs", "--json"],
+        vec!["lqr", "--env", "cartpole-balance", "--json"],
+        vec!["solve", "--mdp", "gridworld", "--json"],
+        vec!["eval", "--run", run, "--episodes", "2", "--json"],
+        vec!["runs", dir.to_str().unwrap(), "--json"],
+        vec!["compare", run, "--json"],
+        vec!["simulate", "--env", "cartpole-balance", "--policy", "lqr", "--json"],
+        vec!["export", "--run", run, "--format", "onnx", "--out", onnx.to_str().unwrap(), "--json"],
+    ];
+    for args in commands {
+        let o = regulus(&args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        let parsed: Result<serde_json::Value, _> = serde_json::from_slice(&o.stdout);
+        assert!(parsed.is_ok(), "{args:?}: stdout is not JSON alone:\n{}", stdout(&o));
+    }
+    let o = regulus(&["simulate", "--env", "cartpole-balance", "--policy", "lqr", "--json", "--out", "-"]);
+    assert!(!o.status.success() && stderr(&o).contains("standard output"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -109,3 +109,19 @@ pub fn episode_safety(run: &Path) -> Result<Vec<(f64, bool, f64)>, StudyError> {
         })
         .collect())
 }
+
+/// The env step at the end of every training episode of a run.
+pub fn episode_ends(run: &Path) -> Result<Vec<(f64, f64)>, StudyError> {
+    let path = run.join("episodes.csv");
+    let (header, rows) = read_rows(&path)?;
+    let (s, e) = (column(&header, "step", &path)?, column(&header, "episode", &path)?);
+    Ok(rows.iter().map(|row| (row[s], row[e])).collect())
+}
+
+/// (env step, `name`) of every row of a run's update metrics.
+pub fn update_column(run: &Path, name: &str) -> Result<Vec<(f64, f64)>, StudyError> {
+    let path = run.join("updates.csv");
+    let (header, rows) = read_rows(&path)?;
+    let (s, k) = (column(&header, "step", &path)?, column(&header, name, &path)?);
+    Ok(rows.iter().map(|row| (row[s], row[k])).collect())
+}

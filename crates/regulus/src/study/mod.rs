@@ -1,6 +1,7 @@
 //! The experiments of the seed documents, as library functions that return their data (and
 //! write CSV tables and a markdown report); the CLI draws the figures.
 
+pub mod compare;
 pub mod dp_vs_dqn;
 pub mod figure;
 pub mod gradient_variance;
