@@ -183,9 +183,7 @@ pub fn train(
             if let Some(dir) =
                 run.filter(|_| config.checkpoint_every > 0 && since_checkpoint >= config.checkpoint_every)
             {
-                state.pending_updates.clone_from(&window.pending);
-                shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
-                state.pending_updates.clear();
+                checkpoint_mid_run(dir, log.as_mut(), agent, replay, state, &window.pending, None)?;
                 since_checkpoint = 0;
                 reporter.checkpoint_step = Some(state.step);
                 if progress(&reporter.report(ProgressEvent::Checkpoint, state, episode_return)).is_break() {
@@ -210,11 +208,9 @@ pub fn train(
                 if let Some(dir) =
                     run.filter(|_| config.checkpoint_at_eval && reporter.checkpoint_step != Some(state.step))
                 {
-                    state.open_episode = episode_open.then(|| open_episode(&episode, episode_return));
-                    state.pending_updates.clone_from(&window.pending);
-                    shared::save_checkpoint(dir, log.as_mut(), agent, Some(replay), state)?;
-                    (state.open_episode, since_checkpoint) = (None, 0);
-                    state.pending_updates.clear();
+                    let open = episode_open.then(|| open_episode(&episode, episode_return));
+                    checkpoint_mid_run(dir, log.as_mut(), agent, replay, state, &window.pending, open)?;
+                    since_checkpoint = 0;
                     reporter.checkpoint_step = Some(state.step);
                 }
                 if progress(&reporter.report(ProgressEvent::Evaluation, state, episode_return)).is_break() {
@@ -248,6 +244,26 @@ pub fn train(
         let _ = progress(&reporter.report(ProgressEvent::Evaluation, state, episode_return));
     }
     Ok(shared::summary(state, start_step, interrupted, started))
+}
+
+/// A checkpoint while the run goes on: it records the open window of updates and `open`, the
+/// episode in progress (none at an episode boundary), which the loop's state holds only for
+/// the write, since the loop keeps both itself.
+fn checkpoint_mid_run(
+    dir: &RunDir,
+    log: Option<&mut MetricsLog>,
+    agent: &dyn OffPolicyAgent,
+    replay: &dyn ReplayBuffer,
+    state: &mut LoopState,
+    pending: &[UpdateRecord],
+    open: Option<OpenEpisode>,
+) -> Result<(), TrainError> {
+    state.pending_updates = pending.to_vec();
+    state.open_episode = open;
+    let saved = shared::save_checkpoint(dir, log, agent, Some(replay), state);
+    state.pending_updates.clear();
+    state.open_episode = None;
+    saved
 }
 
 /// The episode in progress as a checkpoint records it.
