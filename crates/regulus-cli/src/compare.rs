@@ -14,7 +14,8 @@ pub struct CompareArgs {
     /// Run directories, or directories holding runs (found as `regulus runs` finds them).
     #[arg(required = true)]
     runs: Vec<PathBuf>,
-    /// The metric: eval/mean_reward, rollout/ep_rew_mean or train/mean_q.
+    /// The metric: eval/mean_reward, eval/success_rate (goal tasks), rollout/ep_rew_mean or
+    /// train/mean_q.
     #[arg(long, default_value = "eval/mean_reward")]
     metric: String,
     /// Group by agent, env or a config key (td3.learning_rate) [default: runs whose configs

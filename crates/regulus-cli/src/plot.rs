@@ -118,7 +118,9 @@ where
         if x1 - x0 < 1e-12 {
             x1 = x0 + 1.0;
         }
-        let pad = ((y1 - y0) * 0.05).max(1e-6);
+        // A flat series (a success rate of 0 throughout) gets a readable span around it.
+        let pad =
+            if y1 - y0 > 1e-9 * y0.abs().max(1.0) { (y1 - y0) * 0.05 } else { (0.1 * y0.abs()).max(0.5) };
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .x_label_area_size(36)

@@ -7,14 +7,18 @@ use super::figure::{Curve, Figure, Panel};
 use super::verdict::Interval;
 use super::StudyError;
 use crate::train::run::{read_config, TrainConfig};
+use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// What is compared.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum Metric {
     /// `eval/mean_reward`: the mean return of each evaluation, against the env step.
     EvalMeanReward,
+    /// `eval/success_rate`: the share of each evaluation's episodes that reached the goal, on a
+    /// task with one.
+    EvalSuccessRate,
     /// `rollout/ep_rew_mean`: the mean return of the last 100 training episodes, against the
     /// env step (Stable-Baselines3's).
     EpisodeRewardMean,
@@ -27,10 +31,12 @@ impl Metric {
     pub fn parse(name: &str) -> Result<Self, StudyError> {
         match name {
             "eval/mean_reward" => Ok(Metric::EvalMeanReward),
+            "eval/success_rate" => Ok(Metric::EvalSuccessRate),
             "rollout/ep_rew_mean" => Ok(Metric::EpisodeRewardMean),
             "train/mean_q" => Ok(Metric::MeanQ),
             other => Err(StudyError::Config(format!(
-                "unknown metric `{other}`; choose eval/mean_reward, rollout/ep_rew_mean or train/mean_q"
+                "unknown metric `{other}`; choose eval/mean_reward, eval/success_rate, rollout/ep_rew_mean or \
+                 train/mean_q"
             ))),
         }
     }
@@ -39,6 +45,7 @@ impl Metric {
     pub fn name(self) -> &'static str {
         match self {
             Metric::EvalMeanReward => "eval/mean_reward",
+            Metric::EvalSuccessRate => "eval/success_rate",
             Metric::EpisodeRewardMean => "rollout/ep_rew_mean",
             Metric::MeanQ => "train/mean_q",
         }
@@ -48,6 +55,7 @@ impl Metric {
     pub fn curve(self, run: &Path) -> Result<Vec<(f64, f64)>, StudyError> {
         match self {
             Metric::EvalMeanReward => super::logs::evaluations(run),
+            Metric::EvalSuccessRate => super::logs::evaluation_success(run),
             Metric::EpisodeRewardMean => {
                 let steps = super::logs::episode_ends(run)?;
                 let returns = super::logs::episode_returns(run)?;
@@ -89,7 +97,7 @@ impl GroupBy {
 }
 
 /// One group's runs and final values.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Group {
     /// Its label.
     pub label: String,
@@ -240,26 +248,43 @@ pub fn compare(dirs: &[PathBuf], metric: Metric, group_by: &GroupBy) -> Result<C
     Ok(Comparison { metric, groups })
 }
 
+impl Group {
+    /// Its learning curve: the mean over its runs with the 95 % band, or its one run's curve.
+    pub fn curve(&self) -> Curve {
+        match self.curves.as_slice() {
+            [one] => Curve::new(self.label.clone(), one.clone()),
+            many => Curve::banded(&self.label, many),
+        }
+    }
+}
+
 impl Comparison {
-    /// The learning curves: each group's mean over its runs with the 95 % band, or its one
-    /// run's curve.
-    pub fn figure(&self, file: &str) -> Figure {
+    /// The groups' learning curves on one panel. A share's band ends at 0 and 1, where the
+    /// t-interval of a few runs would not.
+    pub fn panel(&self) -> Panel {
         let curves = self
             .groups
             .iter()
             .map(|g| {
-                if g.curves.len() > 1 {
-                    Curve::banded(&g.label, &g.curves)
-                } else {
-                    Curve::new(g.label.clone(), g.curves[0].clone())
+                let mut c = g.curve();
+                if self.metric == Metric::EvalSuccessRate {
+                    for b in c.band.iter_mut().flatten() {
+                        *b = (b.0.clamp(0.0, 1.0), b.1.clamp(0.0, 1.0));
+                    }
                 }
+                c
             })
             .collect();
+        Panel { y_label: self.metric.name().into(), log_y: false, curves }
+    }
+
+    /// The learning curves as a figure of one panel.
+    pub fn figure(&self, file: &str) -> Figure {
         Figure {
             file: file.to_string(),
             title: format!("{}: mean and 95 % band over the runs of each group", self.metric.name()),
             x_label: "env step".into(),
-            panels: vec![Panel { y_label: self.metric.name().into(), log_y: false, curves }],
+            panels: vec![self.panel()],
         }
     }
 
@@ -308,5 +333,13 @@ mod tests {
         assert_eq!(iqm(&[100.0, 1.0, 2.0, 3.0]), 2.5);
         assert_eq!(iqm(&[0.0, 0.0, 1.0, 2.0, 3.0, 4.0, 50.0, 60.0]), 2.5);
         assert!(iqm(&[]).is_nan());
+    }
+
+    #[test]
+    fn every_metric_parses_from_its_tag() {
+        for m in [Metric::EvalMeanReward, Metric::EvalSuccessRate, Metric::EpisodeRewardMean, Metric::MeanQ] {
+            assert_eq!(Metric::parse(m.name()).unwrap(), m);
+        }
+        assert!(Metric::parse("eval/reward").is_err());
     }
 }

@@ -4,14 +4,15 @@
 
 use super::plan::{job_name, Budget, COMPARISON_AGENTS, COMPARISON_ENVS};
 use super::{cell_list, label};
-use crate::study::figure::{Curve, Figure, Panel};
+use crate::study::compare::{compare, Comparison, Group, GroupBy, Metric};
+use crate::study::figure::{Figure, Panel};
 use crate::study::verdict::{welch_difference, Interval};
-use crate::study::{logs, StudyError};
+use crate::study::StudyError;
 use crate::train::run::load_policy;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// One agent on one task, over seeds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -22,18 +23,32 @@ pub struct SeedRuns {
     pub agent: String,
     /// The seeds.
     pub seeds: Vec<u64>,
-    /// Each seed's evaluations (env step, mean return).
-    pub curves: Vec<Vec<(f64, f64)>>,
-    /// Each seed's evaluations' success rate (env step, share), on a task with a goal.
-    pub success_curves: Vec<Vec<(f64, f64)>>,
-    /// Each seed's final evaluation.
-    pub finals: Vec<f64>,
+    /// The evaluations' mean return over training, one run per seed, as `regulus compare`
+    /// groups them.
+    pub returns: Group,
+    /// The evaluations' success rate over training, on a task with a goal.
+    pub success_curves: Option<Group>,
     /// Each seed's success rate on fresh start/goal pairs (robot navigation only).
     pub success: Option<Vec<f64>>,
 }
 
+impl SeedRuns {
+    /// Each seed's final evaluation.
+    pub fn finals(&self) -> &[f64] {
+        &self.returns.finals
+    }
+}
+
 fn is_goal_task(env: &str) -> bool {
     env.starts_with("robot-nav")
+}
+
+/// The seeds' runs of one agent as one group of `regulus compare`, labelled by the agent.
+fn group(dirs: &[PathBuf], metric: Metric, agent: &str) -> Result<Group, StudyError> {
+    let mut c = compare(dirs, metric, &GroupBy::Agent)?;
+    let mut g = c.groups.swap_remove(0);
+    g.label = label(agent);
+    Ok(g)
 }
 
 /// Reads every run's curves and, on the robot, measures each trained policy's success rate on
@@ -44,15 +59,12 @@ pub fn run(runs: &Path, budget: &Budget, seeds: &[u64]) -> Result<Vec<SeedRuns>,
     cases
         .par_iter()
         .map(|&(env, agent)| {
-            let mut curves = Vec::new();
-            let mut success_curves = Vec::new();
+            let dirs: Vec<PathBuf> =
+                seeds.iter().map(|&seed| runs.join(job_name(env, agent, seed))).collect();
             let mut success = Vec::new();
-            for &seed in seeds {
-                let dir = runs.join(job_name(env, agent, seed));
-                curves.push(logs::evaluations(&dir)?);
-                if is_goal_task(env) {
-                    success_curves.push(logs::evaluation_success(&dir)?);
-                    let mut t = load_policy(&dir)?;
+            if is_goal_task(env) {
+                for dir in &dirs {
+                    let mut t = load_policy(dir)?;
                     // Seeds apart from the training and evaluation resets: fresh start/goal pairs.
                     let results = crate::policy::run_episodes(
                         t.env.as_mut(),
@@ -63,14 +75,16 @@ pub fn run(runs: &Path, budget: &Budget, seeds: &[u64]) -> Result<Vec<SeedRuns>,
                     success.push(results.success_rate.unwrap_or(0.0));
                 }
             }
-            let finals = curves.iter().filter_map(|c| c.last().map(|p| p.1)).collect();
             Ok(SeedRuns {
                 env: env.into(),
                 agent: label(agent),
                 seeds: seeds.to_vec(),
-                curves,
-                success_curves,
-                finals,
+                returns: group(&dirs, Metric::EvalMeanReward, agent)?,
+                success_curves: if is_goal_task(env) {
+                    Some(group(&dirs, Metric::EvalSuccessRate, agent)?)
+                } else {
+                    None
+                },
                 success: (!success.is_empty()).then_some(success),
             })
         })
@@ -81,11 +95,12 @@ pub fn run(runs: &Path, budget: &Budget, seeds: &[u64]) -> Result<Vec<SeedRuns>,
 pub fn tables(runs: &[SeedRuns]) -> Vec<(String, String)> {
     let mut s = String::from("env,agent,seed,step,mean_return,success_rate\n");
     for r in runs {
-        for (k, (seed, curve)) in r.seeds.iter().zip(&r.curves).enumerate() {
+        for (k, (seed, curve)) in r.seeds.iter().zip(&r.returns.curves).enumerate() {
             for (step, ret) in curve {
                 let success = r
                     .success_curves
-                    .get(k)
+                    .as_ref()
+                    .and_then(|g| g.curves.get(k))
                     .and_then(|c| c.iter().find(|p| p.0 == *step))
                     .map_or(f64::NAN, |p| p.1);
                 let _ = writeln!(s, "{},{},{seed},{step},{ret},{success}", r.env, r.agent);
@@ -95,8 +110,11 @@ pub fn tables(runs: &[SeedRuns]) -> Vec<(String, String)> {
     vec![("comparison_curves.csv".into(), s)]
 }
 
-fn banded(r: &SeedRuns, curves: &[Vec<(f64, f64)>]) -> Curve {
-    Curve::banded(&r.agent, curves)
+/// One panel of the agents' groups on one task, drawn as `regulus compare` draws it.
+fn panel(metric: Metric, groups: Vec<Group>, y_label: &str) -> Panel {
+    let mut p = Comparison { metric, groups }.panel();
+    p.y_label = y_label.into();
+    p
 }
 
 /// Per task: the evaluation return over training (and on the robot, the success rate), mean
@@ -105,27 +123,15 @@ pub fn figures(runs: &[SeedRuns]) -> Vec<Figure> {
     let mut figs = Vec::new();
     for env in COMPARISON_ENVS {
         let of_env: Vec<&SeedRuns> = runs.iter().filter(|r| r.env == env).collect();
-        let mut panels = vec![Panel {
-            y_label: "evaluation return".into(),
-            log_y: false,
-            curves: of_env.iter().map(|r| banded(r, &r.curves)).collect(),
-        }];
-        if of_env.iter().any(|r| r.success_curves.iter().any(|c| !c.is_empty())) {
-            panels.push(Panel {
-                y_label: "goals reached (share of evaluation episodes)".into(),
-                log_y: false,
-                // A share's band ends at 0 and 1, where the t-interval of three seeds would not.
-                curves: of_env
-                    .iter()
-                    .map(|r| {
-                        let mut c = banded(r, &r.success_curves);
-                        for b in c.band.iter_mut().flatten() {
-                            *b = (b.0.clamp(0.0, 1.0), b.1.clamp(0.0, 1.0));
-                        }
-                        c
-                    })
-                    .collect(),
-            });
+        let returns = of_env.iter().map(|r| r.returns.clone()).collect();
+        let mut panels = vec![panel(Metric::EvalMeanReward, returns, "evaluation return")];
+        let success: Vec<Group> = of_env.iter().filter_map(|r| r.success_curves.clone()).collect();
+        if success.iter().any(|g| g.curves.iter().any(|c| !c.is_empty())) {
+            panels.push(panel(
+                Metric::EvalSuccessRate,
+                success,
+                "goals reached (share of evaluation episodes)",
+            ));
         }
         figs.push(Figure {
             file: format!("figures/comparison_{env}.png"),
@@ -157,7 +163,7 @@ pub fn section(s: &mut String, runs: &[SeedRuns], budget: &Budget) {
         "The survey leaves open a practical comparison of the three on the same tasks. Same presets and budget per \
          task, {} seeds each; curves are the mean evaluation (return, and on the robot the share of evaluation \
          episodes that reached the goal) with its 95 % confidence band (Student's t); the table gives the final \
-         evaluation's mean and 95 % interval over seeds, and on the robot the share of {} fresh random start/goal \
+         evaluation's mean and 95 % interval over seeds and its interquartile mean, and on the robot the share of {} fresh random start/goal \
          pairs reached.\n",
         budget.seeds, budget.success_episodes
     );
@@ -166,7 +172,7 @@ pub fn section(s: &mut String, runs: &[SeedRuns], budget: &Budget) {
     }
     let _ = writeln!(
         s,
-        "| task | agent | final return | per seed | goals reached | per seed |\n|---|---|---|---|---|---|"
+        "| task | agent | final return | IQM | per seed | goals reached | per seed |\n|---|---|---|---|---|---|---|"
     );
     for r in runs {
         let (success, per) = match &r.success {
@@ -178,11 +184,12 @@ pub fn section(s: &mut String, runs: &[SeedRuns], budget: &Budget) {
         };
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {success} | {per} |",
+            "| {} | {} | {} | {:.1} | {} | {success} | {per} |",
             r.env,
             r.agent,
-            Interval::t95(&r.finals).show(1),
-            cell_list(&r.finals, 1)
+            r.returns.interval.show(1),
+            r.returns.iqm,
+            cell_list(r.finals(), 1)
         );
     }
     s.push('\n');
@@ -202,7 +209,7 @@ pub fn section(s: &mut String, runs: &[SeedRuns], budget: &Budget) {
                     let diff = d.show(digits);
                     let _ = writeln!(s, "| {env} | {measure} | {} − {} | {diff} | {win} |", a.agent, b.agent);
                 };
-                row("final return", &a.finals, &b.finals, 1);
+                row("final return", a.finals(), b.finals(), 1);
                 if let (Some(sa), Some(sb)) = (&a.success, &b.success) {
                     let pct = |v: &[f64]| v.iter().map(|x| 100.0 * x).collect::<Vec<f64>>();
                     row("goals reached [%]", &pct(sa), &pct(sb), 0);

@@ -105,9 +105,9 @@ impl Results {
         let comparison: Option<Vec<_>> = self.comparison.as_ref().map(|runs| {
             runs.iter()
                 .map(|r| {
-                    let (m, sd) = seeds::mean_sd(&r.finals);
+                    let (m, sd) = seeds::mean_sd(r.finals());
                     json!({ "env": r.env, "agent": r.agent, "seeds": r.seeds, "final_return_mean": m,
-                            "final_return_sd": sd, "finals": r.finals, "success": r.success })
+                            "final_return_sd": sd, "finals": r.finals(), "success": r.success })
                 })
                 .collect()
         });
