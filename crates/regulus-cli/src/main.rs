@@ -1,5 +1,6 @@
 //! The `regulus` command: parses flags and config files, calls the library, prints results.
 
+mod bench;
 mod compare;
 mod env_file;
 mod envs;
@@ -52,6 +53,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Export a trained policy, the hybrid LQR + RL controller or the LQR as ONNX or as C.
     Export(export::ExportArgs),
+    /// Measure this core's FP32 FMA peak and each workload's speed as a share of it.
+    Bench(bench::BenchArgs),
 }
 
 /// Ctrl-C and SIGTERM ask the training loops to stop after their current step and write
@@ -99,6 +102,7 @@ fn main() {
         Command::Runs(args) => runs::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Export(args) => export::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     if regulus::train::interrupt::stop_requested() {
         // The command has said where it stopped and how to continue.

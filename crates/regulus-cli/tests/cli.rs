@@ -671,3 +671,39 @@ fn json_is_alone_on_stdout_for_every_command_that_has_it() {
     assert!(!o.status.success() && stderr(&o).contains("standard output"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `regulus bench`: the peak and each workload's work, time and rate, consistent with each
+/// other, and a clear error for a workload that does not exist.
+#[test]
+fn bench_reports_work_time_and_rate_against_the_measured_peak() {
+    let out = regulus(&["bench", "--quick", "td3-rltools", "ppo", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON alone");
+    let peak = &v["peak"];
+    let peak_gflops = peak["gflops"].as_f64().unwrap();
+    assert!(peak_gflops > 0.1, "{peak}");
+    assert!(peak["lanes"].as_u64().unwrap() >= 8);
+    assert!(v["machine"]["cpus"].as_u64().unwrap() >= 1);
+    let workloads = v["workloads"].as_array().unwrap();
+    assert_eq!(
+        workloads.iter().map(|w| w["name"].as_str().unwrap()).collect::<Vec<_>>(),
+        ["td3-rltools", "ppo"]
+    );
+    for w in workloads {
+        assert!(w["steps"].as_u64().unwrap() >= 1000, "{w}");
+        for part in ["training", "updates"] {
+            let t = &w[part];
+            let (flops, secs, gflops) =
+                (t["flops"].as_f64().unwrap(), t["seconds"].as_f64().unwrap(), t["gflops"].as_f64().unwrap());
+            assert!(flops > 1e6 && secs > 0.0, "{w}");
+            assert!((gflops - flops / secs * 1e-9).abs() <= 1e-9 * gflops.max(1.0), "{w}");
+            assert!((t["share_of_peak"].as_f64().unwrap() - gflops / peak_gflops).abs() < 1e-9, "{w}");
+        }
+        assert!(w["last_return"].as_f64().is_some(), "{w}");
+    }
+
+    let out = regulus(&["bench", "td3-fast"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unknown workload `td3-fast`") && err.contains("td3-rltools"), "{err}");
+}

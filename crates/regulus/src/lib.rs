@@ -15,6 +15,7 @@
 #![deny(missing_docs)]
 
 pub mod agent;
+pub mod bench;
 pub mod control;
 pub mod env;
 pub mod export;

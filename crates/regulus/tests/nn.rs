@@ -1005,3 +1005,38 @@ fn a_small_net_learns_sin() {
     }
     assert!(loss < 1e-3, "mse after 2000 steps: {loss} (started at {first})");
 }
+
+/// The engine's count of multiply-adds is the products' exact work: batch × Σ in·out for a
+/// forward pass, the same again for the weight gradients and for every input gradient but
+/// the first layer's, and that one too when asked for — on the batched and the one-row paths.
+#[test]
+fn the_multiply_add_count_is_the_products_work() {
+    let s = spec(3, &[64, 32], 2, Activation::Relu, Activation::Tanh);
+    let net = Mlp::new(s.clone(), &mut rng(0));
+    let per_row: u64 = 3 * 64 + 64 * 32 + 32 * 2;
+    let first: u64 = 3 * 64;
+    for batch in [1usize, 100] {
+        let mut cache = Cache::new(&s, batch);
+        let x = randn(&mut rng(1), batch * 3, 1.0);
+        let dy = randn(&mut rng(2), batch * 2, 1.0);
+        let mut grads = vec![0.0; net.num_params()];
+        let mut dx = vec![0.0; batch * 3];
+        let b = batch as u64;
+
+        let before = nn::flops::multiply_adds();
+        net.forward(&x, batch, &mut cache);
+        assert_eq!(nn::flops::multiply_adds() - before, b * per_row, "forward, batch {batch}");
+
+        let before = nn::flops::multiply_adds();
+        net.backward(&mut cache, &dy, &mut grads, None);
+        assert_eq!(nn::flops::multiply_adds() - before, b * (2 * per_row - first), "backward, batch {batch}");
+
+        let before = nn::flops::multiply_adds();
+        net.backward(&mut cache, &dy, &mut grads, Some(&mut dx));
+        assert_eq!(nn::flops::multiply_adds() - before, b * 2 * per_row, "backward with dx, batch {batch}");
+
+        let before = nn::flops::multiply_adds();
+        net.backward_input(&mut cache, &dy, &mut dx);
+        assert_eq!(nn::flops::multiply_adds() - before, b * per_row, "input gradient, batch {batch}");
+    }
+}

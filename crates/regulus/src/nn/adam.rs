@@ -97,12 +97,13 @@ impl Adam {
         let (one_m_b1, one_m_b2) = (1.0 - beta1, 1.0 - beta2);
         let (head, v) = self.moments.split_at_mut(self.v_at);
         let m = &mut head[M_AT..M_AT + self.n];
-        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m).zip(v) {
-            *m = beta1 * *m + one_m_b1 * g;
-            *v = beta2 * *v + one_m_b2 * g * g;
-            let denom = v.sqrt() * inv_bias2_sqrt + eps;
-            *p -= step_size * *m / denom;
+        let c = Coefficients { beta1, beta2, one_m_b1, one_m_b2, inv_bias2_sqrt, eps, step_size };
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: AVX is present (checked just above); the four slices have length n.
+            return unsafe { avx::step(&c, params, grads, m, &mut v[..self.n]) };
         }
+        step_portable(&c, params, grads, m, v);
     }
 
     /// The hyperparameters.
@@ -136,6 +137,70 @@ impl Adam {
     }
 }
 
+/// The per-step constants of an update.
+struct Coefficients {
+    beta1: f32,
+    beta2: f32,
+    one_m_b1: f32,
+    one_m_b2: f32,
+    inv_bias2_sqrt: f32,
+    eps: f32,
+    step_size: f32,
+}
+
+/// The update, element by element; [`avx::step`] does the same operations on 8 at a time.
+fn step_portable(c: &Coefficients, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32]) {
+    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m).zip(v) {
+        *m = c.beta1 * *m + c.one_m_b1 * g;
+        *v = c.beta2 * *v + c.one_m_b2 * g * g;
+        let denom = v.sqrt() * c.inv_bias2_sqrt + c.eps;
+        *p -= c.step_size * *m / denom;
+    }
+}
+
+/// The update on 256-bit vectors: the portable loop's multiplications, additions, square
+/// root and division, each correctly rounded and none fused, so the bits are the same. The
+/// compiler leaves the portable loop at 128 bits without a `target-cpu` flag; a network's
+/// parameters are one long loop, and the square root and division dominate it.
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::{step_portable, Coefficients};
+    use std::arch::x86_64::*;
+
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn step(
+        c: &Coefficients,
+        params: &mut [f32],
+        grads: &[f32],
+        m: &mut [f32],
+        v: &mut [f32],
+    ) {
+        let n = params.len().min(grads.len()).min(m.len()).min(v.len());
+        let full = n / 8 * 8;
+        let (pp, pg, pm, pv) = (params.as_mut_ptr(), grads.as_ptr(), m.as_mut_ptr(), v.as_mut_ptr());
+        let set = |x: f32| _mm256_set1_ps(x);
+        let (b1, b2, omb1, omb2) = (set(c.beta1), set(c.beta2), set(c.one_m_b1), set(c.one_m_b2));
+        let (inv, eps, step) = (set(c.inv_bias2_sqrt), set(c.eps), set(c.step_size));
+        let mut i = 0;
+        while i < full {
+            // SAFETY (all loads and stores): i + 8 <= full <= n, inside every slice.
+            let g = _mm256_loadu_ps(pg.add(i));
+            let mv = _mm256_add_ps(_mm256_mul_ps(b1, _mm256_loadu_ps(pm.add(i))), _mm256_mul_ps(omb1, g));
+            let vv = _mm256_add_ps(
+                _mm256_mul_ps(b2, _mm256_loadu_ps(pv.add(i))),
+                _mm256_mul_ps(_mm256_mul_ps(omb2, g), g),
+            );
+            let denom = _mm256_add_ps(_mm256_mul_ps(_mm256_sqrt_ps(vv), inv), eps);
+            let delta = _mm256_div_ps(_mm256_mul_ps(step, mv), denom);
+            _mm256_storeu_ps(pm.add(i), mv);
+            _mm256_storeu_ps(pv.add(i), vv);
+            _mm256_storeu_ps(pp.add(i), _mm256_sub_ps(_mm256_loadu_ps(pp.add(i)), delta));
+            i += 8;
+        }
+        step_portable(c, &mut params[full..n], &grads[full..n], &mut m[full..n], &mut v[full..n]);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,6 +222,37 @@ mod tests {
                 adam.second_moment().to_vec(),
             );
             assert_eq!(back, adam, "n = {n}");
+        }
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx_step_gives_the_portable_steps_bits() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        for n in [1, 7, 8, 9, 100, 1027] {
+            let grads: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin() * 10f32.powi(i % 7 - 3)).collect();
+            let c = Coefficients {
+                beta1: 0.9,
+                beta2: 0.999,
+                one_m_b1: 1.0 - 0.9,
+                one_m_b2: 1.0 - 0.999,
+                inv_bias2_sqrt: 31.6,
+                eps: 1e-8,
+                step_size: 1e-3,
+            };
+            let start = |salt: f32| (0..n).map(|i| ((i as f32 + salt) * 0.11).cos()).collect::<Vec<f32>>();
+            let (mut p1, mut m1, mut v1) =
+                (start(0.0), start(1.0), start(2.0).iter().map(|x| x * x).collect::<Vec<_>>());
+            let (mut p2, mut m2, mut v2) = (p1.clone(), m1.clone(), v1.clone());
+            for _ in 0..3 {
+                step_portable(&c, &mut p1, &grads, &mut m1, &mut v1);
+                // SAFETY: AVX is present, checked above.
+                unsafe { avx::step(&c, &mut p2, &grads, &mut m2, &mut v2) };
+            }
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!((bits(&p1), bits(&m1), bits(&v1)), (bits(&p2), bits(&m2), bits(&v2)), "n = {n}");
         }
     }
 }

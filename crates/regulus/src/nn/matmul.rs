@@ -60,6 +60,65 @@ pub(crate) fn gemm(
     init: Init<'_>,
     epilogue: Epilogue<'_>,
 ) {
+    super::flops::add(m * n * k);
+    gemm_uncounted(m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue)
+}
+
+/// `Y (m × n) = init + X (m × k, rows contiguous) · Wᵀ`, then the epilogue, for a layer's
+/// weights `w` (n × k, row-major): a forward pass. The kernel's vector lanes run along B's
+/// rows, so it needs Wᵀ: when it packs (the FMA kernel, from [`fma::PACK_MIN_ROWS`] rows) it
+/// copies Wᵀ's panels straight out of W; otherwise W is first transposed into `wt` (at least
+/// k × n). Either way C gets the bits of `transpose` then [`gemm`].
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn gemm_weights(
+    m: usize,
+    n: usize,
+    k: usize,
+    x: &[f32],
+    w: &[f32],
+    wt: &mut [f32],
+    y: &mut [f32],
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    if n == 1 {
+        // One output: W's single row is already B's single column.
+        return gemm(m, 1, k, x, k, 1, w, 1, y, 1, init, epilogue);
+    }
+    #[cfg(target_arch = "x86_64")]
+    if has_fma() && m >= fma::PACK_MIN_ROWS && k > 0 {
+        assert!(x.len() >= m * k && w.len() >= n * k && y.len() >= m * n, "gemm_weights: operand too short");
+        if let Init::Bias(bias) = init {
+            assert!(bias.len() >= n, "gemm_weights: bias too short");
+        }
+        if let Epilogue::Grad(_, act) = epilogue {
+            assert!(act.len() >= m * n, "gemm_weights: activations too short");
+        }
+        super::flops::add(m * n * k);
+        // SAFETY: AVX2 and FMA are present (checked just above); the asserts keep every index
+        // inside the slices: X at i·k + p, W at j·k + p, Y and the activations at i·n + j.
+        return unsafe { fma::gemm_weights(m, n, k, x, w, y, init, epilogue) };
+    }
+    transpose(w, n, k, wt);
+    gemm(m, n, k, x, k, 1, &wt[..k * n], n, y, n, init, epilogue)
+}
+
+/// [`gemm`] without adding to the count of multiply-adds: for sums done as products by 1.
+#[allow(clippy::too_many_arguments)]
+fn gemm_uncounted(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    rsa: usize,
+    csa: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
     if m == 0 || n == 0 {
         return;
     }
@@ -189,8 +248,19 @@ mod fma {
         init: Init<'_>,
         epilogue: Epilogue<'_>,
     ) {
-        let s =
-            Shape { k, a: a.as_ptr(), rsa, csa, b: b.as_ptr(), ldb, c: c.as_mut_ptr(), ldc, init, epilogue };
+        let s = Shape {
+            k,
+            a: a.as_ptr(),
+            rsa,
+            csa,
+            b: b.as_ptr(),
+            ldb,
+            b_transposed: false,
+            c: c.as_mut_ptr(),
+            ldc,
+            init,
+            epilogue,
+        };
         if n == 1 && csa == 1 && (ldb == 1 || k <= 1) {
             // One output column (a critic's or an actor's last layer): dot products along
             // contiguous rows of A, where the broadcast kernel would use 1 lane in 8.
@@ -198,6 +268,9 @@ mod fma {
                 s.dot_row(i);
             }
             return;
+        }
+        if m >= PACK_MIN_ROWS && panel_spills(k, ldb) {
+            return PACKED.with_borrow_mut(|buf| s.packed(m, n, buf));
         }
         let mut j0 = 0;
         while j0 + 16 <= n {
@@ -213,7 +286,75 @@ mod fma {
         }
     }
 
+    /// From this many rows of C, a panel of B that would not stay in L1 ([`panel_spills`]) is
+    /// copied into contiguous memory before its row blocks run, each of which then reads it
+    /// from L1. Read in place, rows `ldb` floats apart fall into few L1 sets when `ldb · 4` is
+    /// a multiple of 1 KiB (a 256-wide layer: 4 of 64 sets, 32 lines for a 64-row panel), and
+    /// every block refetches the panel from L2. With fewer blocks the copy costs more than
+    /// it saves.
+    pub(super) const PACK_MIN_ROWS: usize = 4 * MR;
+
+    std::thread_local! {
+        /// The packed panel, grown to the largest `k × 16` seen and then reused.
+        static PACKED: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+
+    /// Whether a panel of B read in place (`k` rows `ldb` floats apart, 16 floats each) would
+    /// be evicted from L1 between its row blocks, by a model of a 64-set, 64-byte-line,
+    /// 8-way L1 (32 KiB; Zen 1 to 4, and Intel's cores, whose 48 KiB have more ways) of
+    /// which the panel may fill half. Rows a multiple of 64 bytes apart fall into
+    /// `64 / gcd(64, ldb / 16)` sets, one line each; other strides spread over every set
+    /// but straddle two lines.
+    fn panel_spills(k: usize, ldb: usize) -> bool {
+        const SETS: usize = 64;
+        const WAYS: usize = 8;
+        let rows_that_fit = if ldb.is_multiple_of(16) {
+            let (mut a, mut b) = (SETS, (ldb / 16) % SETS);
+            while b != 0 {
+                (a, b) = (b, a % b);
+            }
+            SETS / a * WAYS / 2
+        } else {
+            SETS * WAYS / 2 / 2
+        };
+        k > rows_that_fit
+    }
+
+    /// [`super::gemm_weights`] with the panels of Wᵀ gathered from W.
+    ///
+    /// # Safety
+    /// AVX2 and FMA must be present, `m ≥ PACK_MIN_ROWS`, and the slices long enough for the
+    /// indices of [`super::gemm_weights`].
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn gemm_weights(
+        m: usize,
+        n: usize,
+        k: usize,
+        x: &[f32],
+        w: &[f32],
+        y: &mut [f32],
+        init: Init<'_>,
+        epilogue: Epilogue<'_>,
+    ) {
+        let s = Shape {
+            k,
+            a: x.as_ptr(),
+            rsa: k,
+            csa: 1,
+            b: w.as_ptr(),
+            ldb: k,
+            b_transposed: true,
+            c: y.as_mut_ptr(),
+            ldc: n,
+            init,
+            epilogue,
+        };
+        PACKED.with_borrow_mut(|buf| s.packed(m, n, buf));
+    }
+
     /// The operands of one product, as raw pointers (bounds were checked by the caller).
+    #[derive(Clone, Copy)]
     struct Shape<'e> {
         k: usize,
         a: *const f32,
@@ -221,6 +362,8 @@ mod fma {
         csa: usize,
         b: *const f32,
         ldb: usize,
+        /// B given as its transpose: element (p, j) at `b[j·ldb + p]`. Only packing reads it.
+        b_transposed: bool,
         c: *mut f32,
         ldc: usize,
         init: Init<'e>,
@@ -236,22 +379,104 @@ mod fma {
     }
 
     impl Shape<'_> {
+        /// Every panel of B copied, one at a time, into `buf` (`k` rows of 16, or of 8 for the
+        /// last 1–15 columns, zero-filled past the valid ones), then its row blocks run on
+        /// the copy. The products are the same multiply-adds in the same order, so C gets the
+        /// same bits as from B in place.
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn packed(&self, m: usize, n: usize, buf: &mut Vec<f32>) {
+            let k = self.k;
+            if buf.len() < 16 * k {
+                buf.resize(16 * k, 0.0);
+            }
+            let pb = buf.as_mut_ptr();
+            let mut j0 = 0;
+            while j0 < n {
+                let width = if n - j0 >= 16 {
+                    16
+                } else if n - j0 >= 8 {
+                    8
+                } else {
+                    n - j0
+                };
+                let lanes = if width == 16 { 16 } else { 8 };
+                if self.b_transposed {
+                    self.gather_transposed(j0, width, lanes, pb);
+                } else {
+                    let mask = lane_mask(width.min(8));
+                    for p in 0..k {
+                        let (src, dst) = (self.b.add(p * self.ldb + j0), pb.add(p * lanes));
+                        if width >= 8 {
+                            _mm256_storeu_ps(dst, _mm256_loadu_ps(src));
+                            if width == 16 {
+                                _mm256_storeu_ps(dst.add(8), _mm256_loadu_ps(src.add(8)));
+                            }
+                        } else {
+                            // Lanes past `width` load as 0 and are not read from memory.
+                            _mm256_storeu_ps(dst, _mm256_maskload_ps(src, mask));
+                        }
+                    }
+                }
+                let on_copy = Shape { b: pb, ldb: lanes, b_transposed: false, ..*self };
+                match (lanes, width) {
+                    (16, _) => on_copy.panel_at::<2, false>(m, 0, j0, 8),
+                    (_, 8) => on_copy.panel_at::<1, false>(m, 0, j0, 8),
+                    (_, valid) => on_copy.panel_at::<1, true>(m, 0, j0, valid),
+                }
+                j0 += width;
+            }
+        }
+
+        /// Columns `j0..j0 + width` of B, stored transposed (rows of `b` are B's columns),
+        /// into `k` rows of `lanes` at `dst`: 8×8 tiles where whole, element by element at the
+        /// edges, zeros past `width`.
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn gather_transposed(&self, j0: usize, width: usize, lanes: usize, dst: *mut f32) {
+            let (k, ldb) = (self.k, self.ldb);
+            let (k8, w8) = (k / 8 * 8, width / 8 * 8);
+            for p0 in (0..k8).step_by(8) {
+                for jb in (0..w8).step_by(8) {
+                    super::avx::tile8(self.b.add((j0 + jb) * ldb + p0), ldb, dst.add(p0 * lanes + jb), lanes);
+                }
+            }
+            for p in 0..k {
+                let from = if p < k8 { w8 } else { 0 };
+                for jj in from..lanes {
+                    *dst.add(p * lanes + jj) =
+                        if jj < width { *self.b.add((j0 + jj) * ldb + p) } else { 0.0 };
+                }
+            }
+        }
+
         /// Columns `j0..j0 + 8·(NV − 1) + valid` for every row, in blocks of [`MR`] rows.
         #[target_feature(enable = "avx2,fma")]
         #[inline]
         unsafe fn panel<const NV: usize, const MASKED: bool>(&self, m: usize, j0: usize, valid: usize) {
+            self.panel_at::<NV, MASKED>(m, j0, j0, valid)
+        }
+
+        /// [`Self::panel`] with B's columns starting at `bj0` (0 in a packed copy) and C's at `j0`.
+        #[target_feature(enable = "avx2,fma")]
+        #[inline]
+        unsafe fn panel_at<const NV: usize, const MASKED: bool>(
+            &self,
+            m: usize,
+            bj0: usize,
+            j0: usize,
+            valid: usize,
+        ) {
             let mask = lane_mask(valid);
             let mut i0 = 0;
             while i0 + MR <= m {
-                self.block::<MR, NV, MASKED>(i0, j0, mask, valid);
+                self.block::<MR, NV, MASKED>(i0, bj0, j0, mask, valid);
                 i0 += MR;
             }
             match m - i0 {
-                1 => self.block::<1, NV, MASKED>(i0, j0, mask, valid),
-                2 => self.block::<2, NV, MASKED>(i0, j0, mask, valid),
-                3 => self.block::<3, NV, MASKED>(i0, j0, mask, valid),
-                4 => self.block::<4, NV, MASKED>(i0, j0, mask, valid),
-                5 => self.block::<5, NV, MASKED>(i0, j0, mask, valid),
+                1 => self.block::<1, NV, MASKED>(i0, bj0, j0, mask, valid),
+                2 => self.block::<2, NV, MASKED>(i0, bj0, j0, mask, valid),
+                3 => self.block::<3, NV, MASKED>(i0, bj0, j0, mask, valid),
+                4 => self.block::<4, NV, MASKED>(i0, bj0, j0, mask, valid),
+                5 => self.block::<5, NV, MASKED>(i0, bj0, j0, mask, valid),
                 _ => {}
             }
         }
@@ -267,12 +492,14 @@ mod fma {
             }
         }
 
-        /// One register block: rows `i0..i0 + R`, `NV` vectors of columns from `j0`.
+        /// One register block: rows `i0..i0 + R`, `NV` vectors of columns from `j0` of C
+        /// (from `bj0` of B).
         #[target_feature(enable = "avx2,fma")]
         #[inline]
         unsafe fn block<const R: usize, const NV: usize, const MASKED: bool>(
             &self,
             i0: usize,
+            bj0: usize,
             j0: usize,
             mask: __m256i,
             valid: usize,
@@ -298,7 +525,7 @@ mod fma {
             }
             // Advanced with wrapping_add: after the last p they point past the operands.
             let mut ap = self.a.add(i0 * self.rsa);
-            let mut bp = self.b.add(j0);
+            let mut bp = self.b.add(bj0);
             for _ in 0..self.k {
                 let mut bv = [_mm256_setzero_ps(); NV];
                 for (v, x) in bv.iter_mut().enumerate() {
@@ -432,6 +659,7 @@ fn axpy(g: f32, x: &[f32], y: &mut [f32]) {
 pub(crate) fn matvec(w: &[f32], x: &[f32], bias: &[f32], y: &mut [f32]) {
     let n = x.len();
     assert!(w.len() >= n * y.len() && bias.len() >= y.len(), "matvec: operand too short");
+    super::flops::add(n * y.len());
     #[cfg(target_arch = "x86_64")]
     if has_avx() {
         // SAFETY: the processor has AVX, checked just above.
@@ -445,6 +673,7 @@ pub(crate) fn matvec(w: &[f32], x: &[f32], bias: &[f32], y: &mut [f32]) {
 /// `dW += dz xᵀ` and `db += dz` for one row: `dW` is `dz.len() × x.len()` row-major.
 pub(crate) fn outer_acc(dz: &[f32], x: &[f32], dw: &mut [f32], db: &mut [f32]) {
     let n = x.len();
+    super::flops::add(n * dz.len());
     #[cfg(target_arch = "x86_64")]
     if has_avx() {
         // SAFETY: the processor has AVX, checked just above.
@@ -459,6 +688,7 @@ pub(crate) fn outer_acc(dz: &[f32], x: &[f32], dw: &mut [f32], db: &mut [f32]) {
 /// `dx = Wᵀ dz` for one row: `W` is `dz.len() × dx.len()` row-major.
 pub(crate) fn vecmat(dz: &[f32], w: &[f32], dx: &mut [f32]) {
     let n = dx.len();
+    super::flops::add(n * dz.len());
     #[cfg(target_arch = "x86_64")]
     if has_avx() {
         // SAFETY: the processor has AVX, checked just above.
@@ -478,7 +708,7 @@ pub(crate) fn vecmat(dz: &[f32], w: &[f32], dx: &mut [f32]) {
 pub(crate) fn col_sum_acc(dz: &[f32], db: &mut [f32]) {
     let n = db.len();
     let rows = dz.len() / n;
-    gemm(1, n, rows, &[1.0], 0, 0, dz, n, db, n, Init::Acc, Epilogue::None);
+    gemm_uncounted(1, n, rows, &[1.0], 0, 0, dz, n, db, n, Init::Acc, Epilogue::None);
 }
 
 /// Lanes of one 256-bit vector of f32: products with fewer output columns than this fill a
@@ -569,8 +799,49 @@ mod avx {
         }
     }
 
-    /// [`super::transpose`] in 8×8 tiles of register shuffles (unpack, shuffle, lane
-    /// permute), the edges element by element. A scalar loop spent 15 % of a TD3 update's
+    /// The 8×8 tile at `s` (rows `ss` floats apart) transposed into `t` (rows `ts` apart),
+    /// in register shuffles (unpack, shuffle, lane permute).
+    ///
+    /// # Safety
+    /// The processor must have AVX; rows 0..8 of both tiles, 8 floats each, must be valid.
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub(super) unsafe fn tile8(sp: *const f32, ss: usize, tp: *mut f32, ts: usize) {
+        macro_rules! ld {
+            ($i:expr) => {
+                _mm256_loadu_ps(sp.add($i * ss))
+            };
+        }
+        let (a0, a1, a2, a3) = (ld!(0), ld!(1), ld!(2), ld!(3));
+        let (a4, a5, a6, a7) = (ld!(4), ld!(5), ld!(6), ld!(7));
+        let (u0, u1) = (_mm256_unpacklo_ps(a0, a1), _mm256_unpackhi_ps(a0, a1));
+        let (u2, u3) = (_mm256_unpacklo_ps(a2, a3), _mm256_unpackhi_ps(a2, a3));
+        let (u4, u5) = (_mm256_unpacklo_ps(a4, a5), _mm256_unpackhi_ps(a4, a5));
+        let (u6, u7) = (_mm256_unpacklo_ps(a6, a7), _mm256_unpackhi_ps(a6, a7));
+        let v0 = _mm256_shuffle_ps::<0x44>(u0, u2);
+        let v1 = _mm256_shuffle_ps::<0xEE>(u0, u2);
+        let v2 = _mm256_shuffle_ps::<0x44>(u1, u3);
+        let v3 = _mm256_shuffle_ps::<0xEE>(u1, u3);
+        let v4 = _mm256_shuffle_ps::<0x44>(u4, u6);
+        let v5 = _mm256_shuffle_ps::<0xEE>(u4, u6);
+        let v6 = _mm256_shuffle_ps::<0x44>(u5, u7);
+        let v7 = _mm256_shuffle_ps::<0xEE>(u5, u7);
+        macro_rules! st {
+            ($i:expr, $v:expr) => {
+                _mm256_storeu_ps(tp.add($i * ts), $v)
+            };
+        }
+        st!(0, _mm256_permute2f128_ps::<0x20>(v0, v4));
+        st!(1, _mm256_permute2f128_ps::<0x20>(v1, v5));
+        st!(2, _mm256_permute2f128_ps::<0x20>(v2, v6));
+        st!(3, _mm256_permute2f128_ps::<0x20>(v3, v7));
+        st!(4, _mm256_permute2f128_ps::<0x31>(v0, v4));
+        st!(5, _mm256_permute2f128_ps::<0x31>(v1, v5));
+        st!(6, _mm256_permute2f128_ps::<0x31>(v2, v6));
+        st!(7, _mm256_permute2f128_ps::<0x31>(v3, v7));
+    }
+
+    /// [`super::transpose`] in 8×8 tiles ([`tile8`]), the edges element by element. A scalar loop spent 15 % of a TD3 update's
     /// instructions here at 2×64.
     #[target_feature(enable = "avx")]
     pub(super) unsafe fn transpose(s: &[f32], rows: usize, cols: usize, t: &mut [f32]) {
@@ -578,39 +849,8 @@ mod avx {
         let (r8, c8) = (rows / 8 * 8, cols / 8 * 8);
         for r0 in (0..r8).step_by(8) {
             for c0 in (0..c8).step_by(8) {
-                // SAFETY (loads and stores): r0 + 7 < rows and c0 + 7 < cols.
-                macro_rules! ld {
-                    ($i:expr) => {
-                        _mm256_loadu_ps(sp.add((r0 + $i) * cols + c0))
-                    };
-                }
-                let (a0, a1, a2, a3) = (ld!(0), ld!(1), ld!(2), ld!(3));
-                let (a4, a5, a6, a7) = (ld!(4), ld!(5), ld!(6), ld!(7));
-                let (u0, u1) = (_mm256_unpacklo_ps(a0, a1), _mm256_unpackhi_ps(a0, a1));
-                let (u2, u3) = (_mm256_unpacklo_ps(a2, a3), _mm256_unpackhi_ps(a2, a3));
-                let (u4, u5) = (_mm256_unpacklo_ps(a4, a5), _mm256_unpackhi_ps(a4, a5));
-                let (u6, u7) = (_mm256_unpacklo_ps(a6, a7), _mm256_unpackhi_ps(a6, a7));
-                let v0 = _mm256_shuffle_ps::<0x44>(u0, u2);
-                let v1 = _mm256_shuffle_ps::<0xEE>(u0, u2);
-                let v2 = _mm256_shuffle_ps::<0x44>(u1, u3);
-                let v3 = _mm256_shuffle_ps::<0xEE>(u1, u3);
-                let v4 = _mm256_shuffle_ps::<0x44>(u4, u6);
-                let v5 = _mm256_shuffle_ps::<0xEE>(u4, u6);
-                let v6 = _mm256_shuffle_ps::<0x44>(u5, u7);
-                let v7 = _mm256_shuffle_ps::<0xEE>(u5, u7);
-                macro_rules! st {
-                    ($i:expr, $v:expr) => {
-                        _mm256_storeu_ps(tp.add((c0 + $i) * rows + r0), $v)
-                    };
-                }
-                st!(0, _mm256_permute2f128_ps::<0x20>(v0, v4));
-                st!(1, _mm256_permute2f128_ps::<0x20>(v1, v5));
-                st!(2, _mm256_permute2f128_ps::<0x20>(v2, v6));
-                st!(3, _mm256_permute2f128_ps::<0x20>(v3, v7));
-                st!(4, _mm256_permute2f128_ps::<0x31>(v0, v4));
-                st!(5, _mm256_permute2f128_ps::<0x31>(v1, v5));
-                st!(6, _mm256_permute2f128_ps::<0x31>(v2, v6));
-                st!(7, _mm256_permute2f128_ps::<0x31>(v3, v7));
+                // SAFETY: r0 + 7 < rows and c0 + 7 < cols.
+                tile8(sp.add(r0 * cols + c0), cols, tp.add(c0 * rows + r0), rows);
             }
         }
         // The right edge (columns c8..) of the tiled rows, then the bottom rows.
@@ -739,6 +979,62 @@ mod tests {
             gemm(m, n, k, &x[(100 - m) * k..], k, 1, &w, n, &mut small, n, Init::Zero, Epilogue::None);
             let tail: Vec<u32> = big[(100 - m) * n..].iter().map(|v| v.to_bits()).collect();
             assert_eq!(small.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), tail, "m = {m}");
+        }
+    }
+
+    /// A row's bits do not depend on whether its product packed B (a batch of 100 and a
+    /// 256-wide B, whose rows fall into few L1 sets) or read it in place (fewer rows).
+    #[test]
+    fn packing_b_changes_no_bits() {
+        for (k, n) in [(64, 256), (256, 64), (300, 40)] {
+            let x: Vec<f32> = (0..100 * k).map(|i| (i as f32 * 0.37).sin()).collect();
+            let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.13).cos()).collect();
+            let bias: Vec<f32> = (0..n).map(|j| j as f32 * 0.01).collect();
+            let mut big = vec![0.0; 100 * n];
+            gemm(100, n, k, &x, k, 1, &b, n, &mut big, n, Init::Bias(&bias), Epilogue::Relu);
+            for m in [1, 8, 13] {
+                let mut small = vec![0.0; m * n];
+                let rows = &x[(100 - m) * k..];
+                gemm(m, n, k, rows, k, 1, &b, n, &mut small, n, Init::Bias(&bias), Epilogue::Relu);
+                let tail: Vec<u32> = big[(100 - m) * n..].iter().map(|v| v.to_bits()).collect();
+                assert_eq!(small.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), tail, "k {k} n {n} m {m}");
+            }
+        }
+    }
+
+    /// The forward product from W itself (Wᵀ's panels gathered during packing, or W
+    /// transposed first) gives the bits of transposing W and multiplying, on every shape of
+    /// the gather: whole 8×8 tiles, edges in k and in n, one column, and batches on both
+    /// sides of the packing threshold.
+    #[test]
+    fn products_with_weights_match_the_transposed_product_bit_for_bit() {
+        for &(m, n, k) in &[
+            (1, 5, 3),
+            (23, 16, 8),
+            (24, 16, 8),
+            (30, 37, 67),
+            (100, 64, 64),
+            (64, 256, 4),
+            (50, 1, 9),
+            (40, 3, 20),
+            (25, 24, 1),
+        ] {
+            let x: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
+            let w: Vec<f32> = (0..n * k).map(|i| (i as f32 * 0.29).cos()).collect();
+            let bias: Vec<f32> = (0..n).map(|j| j as f32 * 0.1 - 0.2).collect();
+            let act: Vec<f32> = (0..m * n).map(|i| (i as f32 * 0.71).sin()).collect();
+            let wt_ref = w_t(&w, n, k);
+            for init in [Init::Zero, Init::Bias(&bias)] {
+                for epilogue in [Epilogue::None, Epilogue::Relu, Epilogue::Grad(Activation::Tanh, &act)] {
+                    let mut want = vec![0.5; m * n];
+                    gemm(m, n, k, &x, k, 1, &wt_ref, n, &mut want, n, init, epilogue);
+                    let mut got = vec![0.5; m * n];
+                    let mut scratch = vec![f32::NAN; k * n];
+                    gemm_weights(m, n, k, &x, &w, &mut scratch, &mut got, init, epilogue);
+                    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&got), bits(&want), "m {m} n {n} k {k} {init:?} {epilogue:?}");
+                }
+            }
         }
     }
 

@@ -391,19 +391,10 @@ impl Mlp {
             }
             false
         } else {
-            // The kernel's vector lanes run along B's rows, so it takes Wᵀ (in × out); one
-            // output is a single column, which W already is. Transposing costs in·out moves
-            // against batch·in·out multiply-adds.
-            let (wb, ldb) = if output == 1 {
-                (w, 1)
-            } else {
-                matmul::transpose(w, output, input, wt);
-                (&wt[..input * output], output)
-            };
             // ReLU goes into the kernel's stores unless a normalization comes between.
             let relu = layer.activation == Activation::Relu && layer.norm_offset.is_none();
             let epilogue = if relu { Epilogue::Relu } else { Epilogue::None };
-            matmul::gemm(batch, output, input, x, input, 1, wb, ldb, y, output, Init::Bias(b), epilogue);
+            matmul::gemm_weights(batch, output, input, x, w, wt, y, Init::Bias(b), epilogue);
             relu
         };
         if let Some(at) = layer.norm_offset {

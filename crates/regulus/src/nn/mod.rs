@@ -46,10 +46,11 @@
 mod adam;
 mod categorical;
 mod error;
+pub mod flops;
 mod heads;
 mod init;
 mod loss;
-mod matmul;
+pub(crate) mod matmul;
 mod mlp;
 pub(crate) mod norm;
 mod rmsprop;

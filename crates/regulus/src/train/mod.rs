@@ -344,6 +344,33 @@ pub struct TrainSummary {
     pub seconds: f64,
     /// The run's over-estimation warning, if one was raised (in this call or before a resume).
     pub q_overestimate: Option<QOverestimate>,
+    /// The agent's update calls of this call, timed apart from acting, the env and logging.
+    pub update_time: UpdateTime,
+}
+
+/// The time and work of a loop's update calls (one gradient step off-policy, one rollout's
+/// optimization on-policy).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct UpdateTime {
+    /// Calls.
+    pub calls: u64,
+    /// Their wall-clock seconds.
+    pub seconds: f64,
+    /// The multiply-adds of their matrix products ([`crate::nn::flops`]).
+    pub multiply_adds: u64,
+}
+
+impl UpdateTime {
+    /// Runs `update` and adds its time and work.
+    pub(crate) fn time<T>(&mut self, update: impl FnOnce() -> T) -> T {
+        let work = crate::nn::flops::multiply_adds();
+        let t = std::time::Instant::now();
+        let out = update();
+        self.seconds += t.elapsed().as_secs_f64();
+        self.multiply_adds += crate::nn::flops::multiply_adds() - work;
+        self.calls += 1;
+        out
+    }
 }
 
 /// The returns of `episodes` deterministic episodes of `policy`, each from a reset seeded with

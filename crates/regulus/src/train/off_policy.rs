@@ -35,7 +35,7 @@ use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations, Reporter};
 use super::{
     LoopConfig, LoopState, OpenEpisode, Progress, ProgressEvent, QOverestimate, RunDir, TrainError,
-    TrainSummary,
+    TrainSummary, UpdateTime,
 };
 use crate::agent::{Agent, OffPolicyAgent};
 use crate::env::{Env, ResetOptions, RunningMeanStd};
@@ -62,7 +62,7 @@ pub fn train(
     let start_step = state.step;
     if state.is_done(config) {
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
-        return Ok(shared::summary(state, start_step, false, started));
+        return Ok(shared::summary(state, start_step, false, started, UpdateTime::default()));
     }
     // DQN's is the one value-based update; the others learn an actor and a critic.
     let tags = if agent.name() == "dqn" { UpdateTags::ValueBased } else { UpdateTags::ActorCritic };
@@ -84,6 +84,7 @@ pub fn train(
         _ => {}
     }
     let space = env.action_space().clone();
+    let mut update_time = UpdateTime::default();
     let mut action = vec![0.0; space.dim()];
     let mut action_f32 = vec![0.0f32; space.dim()];
     let mut obs = Vec::new();
@@ -142,11 +143,11 @@ pub fn train(
             && !replay.is_empty()
         {
             for _ in 0..config.gradient_steps {
-                let stats = match &state.obs_rms {
+                let stats = update_time.time(|| match &state.obs_rms {
                     Some(rms) => agent
                         .update(&mut NormalizedReplay { inner: &mut *replay, stats: rms }, &mut state.rng),
                     None => agent.update(replay, &mut state.rng),
-                };
+                });
                 state.updates += 1;
                 let record = UpdateRecord { step: state.step, updates: state.updates, ..stats.into() };
                 if let Some(row) = window.add(record, agent, state, log.as_mut())? {
@@ -243,7 +244,7 @@ pub fn train(
         // The run is over: the answer cannot stop anything.
         let _ = progress(&reporter.report(ProgressEvent::Evaluation, state, episode_return));
     }
-    Ok(shared::summary(state, start_step, interrupted, started))
+    Ok(shared::summary(state, start_step, interrupted, started, update_time))
 }
 
 /// A checkpoint while the run goes on: it records the open window of updates and `open`, the

@@ -43,7 +43,7 @@ use super::board::UpdateTags;
 use super::interrupt;
 use super::metrics::{EpisodeRecord, MetricsLog, UpdateRecord};
 use super::shared::{self, Evaluations, Reporter};
-use super::{LoopConfig, LoopState, Progress, ProgressEvent, RunDir, TrainError, TrainSummary};
+use super::{LoopConfig, LoopState, Progress, ProgressEvent, RunDir, TrainError, TrainSummary, UpdateTime};
 use crate::agent::{OnPolicyAgent, RolloutSpec};
 use crate::env::{Action, Env, Space, VecEnv};
 use rand::Rng;
@@ -76,7 +76,7 @@ pub fn train(
     let start_step = state.step;
     if state.is_done(config) {
         // Nothing to train: the run, and its checkpoint's generator, stay as they are.
-        return Ok(shared::summary(state, start_step, false, started));
+        return Ok(shared::summary(state, start_step, false, started, UpdateTime::default()));
     }
     let spec = agent.rollout_spec();
     check_shapes(envs, agent, &spec)?;
@@ -84,6 +84,7 @@ pub fn train(
     let mut collector =
         Collector::new(&spec, agent.obs_dim(), agent.act_dim(), agent.discrete_actions().is_some());
     collector.restart(envs, agent, state)?;
+    let mut update_time = UpdateTime::default();
     let mut since_checkpoint = 0u64;
     let mut has_checkpoint = run.is_some_and(|d| d.checkpoint().exists());
     let mut evaluations = Evaluations::new(config, state);
@@ -99,7 +100,7 @@ pub fn train(
         // 2. Advantage estimates Â_1 … Â_T, bootstrapped with V(o_T).
         collector.compute_advantages(agent);
         // 3. Optimize the surrogate for K epochs; θ_old ← θ.
-        let update = agent.train_on_rollout();
+        let update = update_time.time(|| agent.train_on_rollout());
         state.updates += update.gradient_steps;
         let record =
             UpdateRecord { step: state.step, updates: state.updates, ..UpdateRecord::from(update.stats) };
@@ -180,7 +181,7 @@ pub fn train(
         // The run is over: the answer cannot stop anything.
         let _ = progress(&reporter.report(ProgressEvent::Evaluation, state, collector.last_return));
     }
-    Ok(shared::summary(state, start_step, interrupted, started))
+    Ok(shared::summary(state, start_step, interrupted, started, update_time))
 }
 
 /// Writes the mean of the open window of rollouts as a row of `updates.csv`, empties it,

@@ -465,46 +465,48 @@ impl Run {
         mut self,
         progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
     ) -> Result<TrainSummary, TrainError> {
-        let lc = &self.config.loop_config;
-        let mut eval_env = self.config.make_env()?;
-        let dir = Some(&self.dir);
-        match &mut self.learner {
-            Learner::OffPolicy(agent) => {
-                let mut env = self.config.make_env()?;
-                let replay = self.replay.as_mut().expect("an off-policy run has a replay buffer").as_mut();
-                off_policy::train(
-                    lc,
-                    env.as_mut(),
-                    eval_env.as_mut(),
-                    agent.as_mut(),
-                    replay,
-                    &mut self.state,
-                    dir,
-                    progress,
-                )
-            }
-            Learner::OnPolicy(agent) => {
-                let mut envs = self.config.make_vec_env(agent.rollout_spec().n_envs)?;
-                on_policy::train(
-                    lc,
-                    &mut envs,
-                    eval_env.as_mut(),
-                    agent.as_mut(),
-                    &mut self.state,
-                    dir,
-                    progress,
-                )
-            }
+        let replay = self.replay.as_mut().map(|r| r.as_mut() as &mut dyn crate::replay::ReplayBuffer);
+        drive(&self.config, &mut self.learner, replay, &mut self.state, Some(&self.dir), progress)
+    }
+}
+
+/// Trains `learner` with the loop of its kind, from `state`, logging into `dir` when given.
+fn drive(
+    config: &TrainConfig,
+    learner: &mut Learner,
+    replay: Option<&mut dyn crate::replay::ReplayBuffer>,
+    state: &mut LoopState,
+    dir: Option<&RunDir>,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<TrainSummary, TrainError> {
+    let lc = &config.loop_config;
+    let mut eval_env = config.make_env()?;
+    match learner {
+        Learner::OffPolicy(agent) => {
+            let mut env = config.make_env()?;
+            let replay = replay.expect("an off-policy run has a replay buffer");
+            off_policy::train(
+                lc,
+                env.as_mut(),
+                eval_env.as_mut(),
+                agent.as_mut(),
+                replay,
+                state,
+                dir,
+                progress,
+            )
+        }
+        Learner::OnPolicy(agent) => {
+            let mut envs = config.make_vec_env(agent.rollout_spec().n_envs)?;
+            on_policy::train(lc, &mut envs, eval_env.as_mut(), agent.as_mut(), state, dir, progress)
         }
     }
 }
 
-/// Starts a new run in `out` (which must not hold an earlier run) and trains it.
-pub fn start(
+/// Builds a fresh learner for `config`, with its replay buffer when it is off-policy.
+fn fresh_learner(
     config: &TrainConfig,
-    out: &Path,
-    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
-) -> Result<TrainSummary, TrainError> {
+) -> Result<(Learner, Option<Box<dyn crate::replay::ReplayBuffer>>), TrainError> {
     config.validate()?;
     let env = config.make_env()?;
     let learner = config.make_learner(env.as_ref())?;
@@ -521,6 +523,37 @@ pub fn start(
         ),
         Learner::OnPolicy(_) => None,
     };
+    Ok((learner, replay))
+}
+
+/// A training run kept in memory: what [`train_in_memory`] returns.
+pub struct InMemoryRun {
+    /// The loop's summary.
+    pub summary: TrainSummary,
+    /// The trained learner.
+    pub learner: Learner,
+}
+
+/// Trains a fresh learner for `config` with no run directory (no logs, no checkpoint), as a
+/// benchmark times training.
+pub fn train_in_memory(
+    config: &TrainConfig,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<InMemoryRun, TrainError> {
+    let (mut learner, mut replay) = fresh_learner(config)?;
+    let mut state = LoopState::new(config.seed);
+    let replay_ref = replay.as_mut().map(|r| r.as_mut() as &mut dyn crate::replay::ReplayBuffer);
+    let summary = drive(config, &mut learner, replay_ref, &mut state, None, progress)?;
+    Ok(InMemoryRun { summary, learner })
+}
+
+/// Starts a new run in `out` (which must not hold an earlier run) and trains it.
+pub fn start(
+    config: &TrainConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<TrainSummary, TrainError> {
+    let (learner, replay) = fresh_learner(config)?;
     let dir = create_run_dir(out)?;
     let lock = DirLock::acquire(&dir.path)?;
     // Another process may have started a run here between the emptiness check and the lock.

@@ -170,6 +170,7 @@ pub(super) fn summary(
     start_step: u64,
     interrupted: bool,
     started: std::time::Instant,
+    update_time: super::UpdateTime,
 ) -> TrainSummary {
     TrainSummary {
         steps: state.step,
@@ -180,5 +181,6 @@ pub(super) fn summary(
         interrupted,
         seconds: started.elapsed().as_secs_f64(),
         q_overestimate: state.q_overestimate,
+        update_time,
     }
 }

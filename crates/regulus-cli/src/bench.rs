@@ -1,0 +1,118 @@
+//! `regulus bench [WORKLOAD...]`: this core's FP32 FMA peak, then each workload's training run
+//! and updates alone as time, GFLOP/s of its matrix products and share of that peak.
+
+use anyhow::{bail, Result};
+use regulus::bench::{self, Machine, Measurement};
+use serde_json::json;
+
+/// Flags of `regulus bench`.
+#[derive(clap::Args)]
+#[command(after_help = "Example: regulus bench td3-rltools dqn-zoo --json > bench.json")]
+pub struct BenchArgs {
+    /// Workloads to run [default: all]: dqn-zoo, td3-rltools, td3-64, td3-400-300, sac-256, ppo.
+    workloads: Vec<String>,
+    /// A tenth of each workload's steps (and warm-up): a check that it runs, not a figure.
+    #[arg(long)]
+    quick: bool,
+    /// Skip the workloads (the peak, and the products with --kernels).
+    #[arg(long)]
+    peak_only: bool,
+    /// Also time the engine's matrix products alone at the workloads' layer shapes.
+    #[arg(long)]
+    kernels: bool,
+    /// Print JSON alone on stdout (progress on stderr).
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `regulus bench`.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let all = bench::workloads();
+    let chosen: Vec<_> = if args.workloads.is_empty() {
+        all
+    } else {
+        let mut chosen = Vec::new();
+        for name in &args.workloads {
+            match all.iter().find(|w| w.name == name) {
+                Some(w) => chosen.push(w.clone()),
+                None => {
+                    bail!("unknown workload `{name}`; choose from {}", bench::workload_names().join(", "))
+                }
+            }
+        }
+        chosen
+    };
+    let machine = Machine::detect();
+    eprintln!("machine: {}", machine.describe());
+    eprintln!("measuring the FP32 FMA peak (about a second) ...");
+    let peak = bench::peak::measure();
+    let clock = match (peak.clock_ghz, peak.fma_per_cycle) {
+        (Some(ghz), Some(per)) => format!(", clock {ghz:.2} GHz, {per:.2} vector FMAs per cycle"),
+        _ => String::new(),
+    };
+    let peak_line = format!(
+        "FP32 peak {:.1} GFLOP/s ({}, {} lanes, {} independent chains{clock})",
+        peak.gflops, peak.isa, peak.lanes, peak.chains
+    );
+    if !args.json {
+        println!("machine: {}\n{peak_line}\n", machine.describe());
+    } else {
+        eprintln!("{peak_line}");
+    }
+    let mut kernels = Vec::new();
+    if args.kernels {
+        eprintln!("timing the matrix products alone ...");
+        kernels = bench::kernels::run(&peak);
+        if !args.json {
+            println!("| layer | batch | product | m × n × k | GFLOP/s | share of peak |\n|---|---|---|---|---|---|");
+            for k in &kernels {
+                println!(
+                    "| {} | {} | {:?} | {} × {} × {} | {:.1} | {:.0} % |",
+                    k.layer,
+                    k.batch,
+                    k.product,
+                    k.shape.0,
+                    k.shape.1,
+                    k.shape.2,
+                    k.gflops,
+                    100.0 * k.share_of_peak
+                );
+            }
+            println!();
+        }
+    }
+    let mut results: Vec<Measurement> = Vec::new();
+    if !args.peak_only {
+        if !args.json {
+            println!(
+                "| workload | steps | run s | GFLOP | GFLOP/s | share of peak | update calls | their s | GFLOP/s | share |"
+            );
+            println!("|---|---|---|---|---|---|---|---|---|---|");
+        }
+        for w in &chosen {
+            eprintln!("running {} ({}) ...", w.name, w.what);
+            let m = bench::run(w, args.quick, &peak)?;
+            if !args.json {
+                println!(
+                    "| {} | {} | {:.2} | {:.1} | {:.1} | {:.0} % | {} | {:.2} | {:.1} | {:.0} % |",
+                    m.name,
+                    m.steps,
+                    m.training.seconds,
+                    m.training.flops as f64 * 1e-9,
+                    m.training.gflops,
+                    100.0 * m.training.share_of_peak,
+                    m.update_calls,
+                    m.updates.seconds,
+                    m.updates.gflops,
+                    100.0 * m.updates.share_of_peak
+                );
+            }
+            results.push(m);
+        }
+    }
+    if args.json {
+        let out = json!({ "machine": machine, "peak": peak, "quick": args.quick, "kernels": kernels, "workloads": results });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    }
+    Ok(())
+}
