@@ -20,6 +20,10 @@ pub struct BenchArgs {
     /// Also time the engine's matrix products alone at the workloads' layer shapes.
     #[arg(long)]
     kernels: bool,
+    /// Split each large product over this many threads (`loop.threads`; the results are the
+    /// same bits).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Print JSON alone on stdout (progress on stderr).
     #[arg(long)]
     json: bool,
@@ -62,7 +66,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut kernels = Vec::new();
     if args.kernels {
         eprintln!("timing the matrix products alone ...");
-        kernels = bench::kernels::run(&peak);
+        kernels = bench::kernels::run(&peak, args.threads);
         if !args.json {
             println!("| layer | batch | product | m × n × k | GFLOP/s | share of peak |\n|---|---|---|---|---|---|");
             for k in &kernels {
@@ -91,7 +95,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
         for w in &chosen {
             eprintln!("running {} ({}) ...", w.name, w.what);
-            let m = bench::run(w, args.quick, &peak)?;
+            let m = bench::run(w, args.quick, args.threads, &peak)?;
             if !args.json {
                 println!(
                     "| {} | {} | {:.2} | {:.1} | {:.1} | {:.0} % | {} | {:.2} | {:.1} | {:.0} % |",

@@ -247,6 +247,8 @@ def test_a_trial_takes_one_cpu_unless_its_config_asks_for_more():
             regulus.tune._resources({"threads": bad})
     with pytest.raises(ValueError, match="'agent'"):
         regulus.tune._split({"env": "Pendulum-v1"})
-    # Every other key is a --set override; the trainable checkpoints at every evaluation.
+    # Every other key is a --set override; the trainable checkpoints at every evaluation and
+    # splits its products over the CPUs it reserved.
     assert regulus.tune._split({"env": "e", "agent": "a", "seed": 1, "td3.batch_size": 64}) == {
-        "td3.batch_size": 64, "loop.checkpoint_at_eval": True}
+        "td3.batch_size": 64, "loop.checkpoint_at_eval": True, "loop.threads": 1}
+    assert regulus.tune._split({"env": "e", "agent": "a", "threads": 2})["loop.threads"] == 2

@@ -13,7 +13,8 @@ and reports every evaluation with Stable-Baselines3's metric names.
 
 The ``config`` dict holds ``env`` and ``agent``, optionally ``seed``, ``steps``, ``config``
 (TOML text replacing the preset), ``threads`` (CPUs reserved per trial, see
-:data:`trainable`), and any ``--set`` key of ``regulus train``, dotted
+:data:`trainable`, over which the trial's large matrix products are split: ``loop.threads``),
+and any ``--set`` key of ``regulus train``, dotted
 (``"td3.learning_rate"``) or nested (``{"td3": {"learning_rate": ...}}``).
 
 Each evaluation (``loop.eval_every``) is a Tune report carrying the run directory as its
@@ -69,6 +70,8 @@ def _split(config: dict):
                          "(e.g. {'env': 'Pendulum-v1', 'agent': 'td3'})")
     overrides = {k: v for k, v in config.items() if k not in RESERVED_KEYS}
     overrides.setdefault("loop.checkpoint_at_eval", True)
+    # The CPUs a trial reserves split its large products (the same bits for any count).
+    overrides.setdefault("loop.threads", config.get("threads", 1))
     return overrides
 
 

@@ -33,7 +33,7 @@ pub struct KernelTiming {
     pub shape: (usize, usize, usize),
     /// GFLOP/s of the fastest repetition.
     pub gflops: f64,
-    /// Its share of the peak.
+    /// Its share of the peak of the cores it ran on.
     pub share_of_peak: f64,
 }
 
@@ -50,8 +50,13 @@ fn filled(n: usize, salt: f32) -> Vec<f32> {
     (0..n).map(|i| ((i as f32 + salt) * 0.618).sin()).collect()
 }
 
-/// Times every product of every layer in [`LAYERS`] (about a second each).
-pub fn run(peak: &Peak) -> Vec<KernelTiming> {
+/// Times every product of every layer in [`LAYERS`] (about a second each), each split over
+/// `threads` as `loop.threads` would split it; shares are of `threads` × one core's peak.
+pub fn run(peak: &Peak, threads: usize) -> Vec<KernelTiming> {
+    crate::nn::parallel::with_threads(threads, || products(peak, threads))
+}
+
+fn products(peak: &Peak, threads: usize) -> Vec<KernelTiming> {
     let mut out = Vec::new();
     for &(input, output, batch) in LAYERS {
         let x = filled(batch * input, 0.0);
@@ -111,7 +116,7 @@ pub fn run(peak: &Peak) -> Vec<KernelTiming> {
             };
             let flops = 2.0 * (m * n * k) as f64;
             // About 0.1 s a repetition, the fastest of five.
-            let calls = ((0.1 * peak.gflops * 1e9 / flops) as usize).max(1);
+            let calls = ((0.1 * peak.gflops * threads as f64 * 1e9 / flops) as usize).max(1);
             let mut best = f64::INFINITY;
             for _ in 0..5 {
                 let t = Instant::now();
@@ -127,7 +132,7 @@ pub fn run(peak: &Peak) -> Vec<KernelTiming> {
                 product,
                 shape: (m, n, k),
                 gflops,
-                share_of_peak: gflops / peak.gflops,
+                share_of_peak: gflops / (peak.gflops * threads as f64),
             });
         }
         std::hint::black_box((&y, &dx, &dw));

@@ -119,9 +119,9 @@ pub fn workload_names() -> Vec<&'static str> {
 }
 
 impl Workload {
-    /// Its training config, with evaluation and checkpoints off; `quick` divides the steps
-    /// (and the random warm-up) by ten.
-    pub fn config(&self, quick: bool) -> Result<TrainConfig, TrainError> {
+    /// Its training config, with evaluation and checkpoints off and the products split over
+    /// `threads`; `quick` divides the steps (and the random warm-up) by ten.
+    pub fn config(&self, quick: bool, threads: usize) -> Result<TrainConfig, TrainError> {
         let text = match (self.preset, self.toml) {
             (Some(name), _) => presets::built_in(name)
                 .ok_or_else(|| TrainError::Config(format!("no built-in preset {name}")))?,
@@ -132,6 +132,7 @@ impl Workload {
         for o in self.overrides.iter().chain(&["loop.eval_every=0", "loop.checkpoint_every=0"]) {
             apply_override(&mut table, o)?;
         }
+        apply_override(&mut table, &format!("loop.threads={threads}"))?;
         if quick {
             for key in ["total_steps", "learning_starts"] {
                 let value = table.get("loop").and_then(|l| l.get(key)).and_then(|v| v.as_integer());
@@ -154,15 +155,16 @@ pub struct Timing {
     pub flops: u64,
     /// `flops / seconds`, in units of 10⁹.
     pub gflops: f64,
-    /// `gflops` as a share of the measured peak (0–1).
+    /// `gflops` as a share of the peak of the cores it ran on (0–1): one core's measured peak
+    /// times the threads the products were split over.
     pub share_of_peak: f64,
 }
 
 impl Timing {
-    fn new(seconds: f64, multiply_adds: u64, peak: &Peak) -> Self {
+    fn new(seconds: f64, multiply_adds: u64, peak: &Peak, threads: usize) -> Self {
         let flops = 2 * multiply_adds;
         let gflops = flops as f64 / seconds.max(1e-12) * 1e-9;
-        Timing { seconds, flops, gflops, share_of_peak: gflops / peak.gflops }
+        Timing { seconds, flops, gflops, share_of_peak: gflops / (peak.gflops * threads as f64) }
     }
 }
 
@@ -175,10 +177,12 @@ pub struct Measurement {
     pub what: &'static str,
     /// Env steps of the training run.
     pub steps: u64,
+    /// Threads its products were split over (`loop.threads`).
+    pub threads: usize,
     /// The whole training run (updates, acting, the env, the replay buffer).
     pub training: Timing,
-    /// Seconds this thread ran on a CPU during the run (Linux only): below the wall clock when
-    /// something else on the machine took the core.
+    /// CPU seconds the process's threads ran during the run (Linux only): below `threads` ×
+    /// the wall clock when a thread waited, or something else on the machine took a core.
     pub cpu_seconds: Option<f64>,
     /// The agent's update calls in the run (one gradient step off-policy, one rollout's
     /// optimization on-policy).
@@ -189,16 +193,21 @@ pub struct Measurement {
     pub last_return: Option<f64>,
 }
 
-/// CPU seconds this thread has run, from `/proc/thread-self/schedstat` (Linux).
-fn thread_cpu_seconds() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+/// CPU seconds this process's threads have run, summed over `/proc/self/task/*/schedstat`
+/// (Linux). The product pool's threads live for the process, so a difference of two readings
+/// counts all the work between them.
+fn process_cpu_seconds() -> Option<f64> {
+    let mut ns = 0.0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let text = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        ns += text.split_whitespace().next()?.parse::<f64>().ok()?;
+    }
     Some(ns * 1e-9)
 }
 
-/// Runs `workload` on this thread and measures it against `peak`.
-pub fn run(workload: &Workload, quick: bool, peak: &Peak) -> Result<Measurement, TrainError> {
-    let config = workload.config(quick)?;
+/// Runs `workload` (its products split over `threads`) and measures it against `peak`.
+pub fn run(workload: &Workload, quick: bool, threads: usize, peak: &Peak) -> Result<Measurement, TrainError> {
+    let config = workload.config(quick, threads)?;
     let mut last_return = None;
     let mut progress = |p: &crate::train::Progress| {
         if p.episodes > 0 {
@@ -207,21 +216,22 @@ pub fn run(workload: &Workload, quick: bool, peak: &Peak) -> Result<Measurement,
         ControlFlow::Continue(())
     };
     let work = crate::nn::flops::multiply_adds();
-    let cpu = thread_cpu_seconds();
+    let cpu = process_cpu_seconds();
     let t = Instant::now();
     let InMemoryRun { summary, .. } = train_in_memory(&config, &mut progress)?;
     let seconds = t.elapsed().as_secs_f64();
-    let cpu_seconds = thread_cpu_seconds().zip(cpu).map(|(b, a)| b - a);
+    let cpu_seconds = process_cpu_seconds().zip(cpu).map(|(b, a)| b - a);
     let work = crate::nn::flops::multiply_adds() - work;
     let u = summary.update_time;
     Ok(Measurement {
         name: workload.name,
         what: workload.what,
         steps: summary.steps,
-        training: Timing::new(seconds, work, peak),
+        threads,
+        training: Timing::new(seconds, work, peak, threads),
         cpu_seconds,
         update_calls: u.calls,
-        updates: Timing::new(u.seconds, u.multiply_adds, peak),
+        updates: Timing::new(u.seconds, u.multiply_adds, peak, threads),
         last_return,
     })
 }

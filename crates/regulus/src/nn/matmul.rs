@@ -61,8 +61,31 @@ pub(crate) fn gemm(
     epilogue: Epilogue<'_>,
 ) {
     super::flops::add(m * n * k);
-    gemm_uncounted(m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue)
+    let threads = super::parallel::threads();
+    #[cfg(target_arch = "x86_64")]
+    let packs = has_fma() && n > 1 && fma::will_pack(m, k, ldb);
+    #[cfg(not(target_arch = "x86_64"))]
+    let packs = false;
+    // A packed product shares out its panels (each thread copying only its own); any other
+    // is cut into bands of rows.
+    if threads > 1 && !packs && m * n * k >= super::parallel::MIN_WORK && m >= 2 * ROW_BLOCK {
+        let split = super::parallel::split_rows(threads, m, ROW_BLOCK, ldc, c, |r0, r1, c| {
+            let epilogue = match epilogue {
+                Epilogue::Grad(f, act) => Epilogue::Grad(f, &act[r0 * ldc..]),
+                other => other,
+            };
+            gemm_on(1, r1 - r0, n, k, &a[r0 * rsa..], rsa, csa, b, ldb, c, ldc, init, epilogue)
+        });
+        if split {
+            return;
+        }
+    }
+    gemm_on(if packs { threads } else { 1 }, m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue)
 }
+
+/// Rows of the FMA kernel's register blocks: a product split over threads is cut at
+/// multiples of this.
+const ROW_BLOCK: usize = 6;
 
 /// `Y (m × n) = init + X (m × k, rows contiguous) · Wᵀ`, then the epilogue, for a layer's
 /// weights `w` (n × k, row-major): a forward pass. The kernel's vector lanes run along B's
@@ -95,9 +118,10 @@ pub(crate) fn gemm_weights(
             assert!(act.len() >= m * n, "gemm_weights: activations too short");
         }
         super::flops::add(m * n * k);
+        let threads = super::parallel::threads();
         // SAFETY: AVX2 and FMA are present (checked just above); the asserts keep every index
         // inside the slices: X at i·k + p, W at j·k + p, Y and the activations at i·n + j.
-        return unsafe { fma::gemm_weights(m, n, k, x, w, y, init, epilogue) };
+        return unsafe { fma::gemm_weights(threads, m, n, k, x, w, y, init, epilogue) };
     }
     transpose(w, n, k, wt);
     gemm(m, n, k, x, k, 1, &wt[..k * n], n, y, n, init, epilogue)
@@ -106,6 +130,26 @@ pub(crate) fn gemm_weights(
 /// [`gemm`] without adding to the count of multiply-adds: for sums done as products by 1.
 #[allow(clippy::too_many_arguments)]
 fn gemm_uncounted(
+    m: usize,
+    n: usize,
+    k: usize,
+    a: &[f32],
+    rsa: usize,
+    csa: usize,
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    ldc: usize,
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    gemm_on(1, m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue)
+}
+
+/// [`gemm`] uncounted, a packed product's panels shared out over `threads`.
+#[allow(clippy::too_many_arguments)]
+fn gemm_on(
+    threads: usize,
     m: usize,
     n: usize,
     k: usize,
@@ -140,7 +184,7 @@ fn gemm_uncounted(
         // index the kernel touches inside the slices: A at i*rsa + p*csa, B at p*ldb + j,
         // C and the activations at i*ldc + j, the bias at j, for i<m, p<k, j<n (masked loads
         // do not touch lanes ≥ n).
-        return unsafe { fma::gemm(m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue) };
+        return unsafe { fma::gemm(threads, m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue) };
     }
     gemm_portable(m, n, k, a, rsa, csa, b, ldb, c, ldc, init, epilogue)
 }
@@ -230,11 +274,12 @@ mod fma {
     use super::{Activation, Epilogue, Init};
 
     /// Rows of a register block.
-    const MR: usize = 6;
+    const MR: usize = super::ROW_BLOCK;
 
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
     pub(super) unsafe fn gemm(
+        threads: usize,
         m: usize,
         n: usize,
         k: usize,
@@ -269,8 +314,8 @@ mod fma {
             }
             return;
         }
-        if m >= PACK_MIN_ROWS && panel_spills(k, ldb) {
-            return PACKED.with_borrow_mut(|buf| s.packed(m, n, buf));
+        if will_pack(m, k, ldb) {
+            return s.packed_over_threads(m, n, threads);
         }
         let mut j0 = 0;
         while j0 + 16 <= n {
@@ -323,11 +368,12 @@ mod fma {
     /// [`super::gemm_weights`] with the panels of Wᵀ gathered from W.
     ///
     /// # Safety
-    /// AVX2 and FMA must be present, `m ≥ PACK_MIN_ROWS`, and the slices long enough for the
-    /// indices of [`super::gemm_weights`].
+    /// AVX2 and FMA must be present, and the slices long enough for the indices of
+    /// [`super::gemm_weights`].
     #[target_feature(enable = "avx2,fma")]
     #[allow(clippy::too_many_arguments)]
     pub(super) unsafe fn gemm_weights(
+        threads: usize,
         m: usize,
         n: usize,
         k: usize,
@@ -350,7 +396,31 @@ mod fma {
             init,
             epilogue,
         };
-        PACKED.with_borrow_mut(|buf| s.packed(m, n, buf));
+        s.packed_over_threads(m, n, threads);
+    }
+
+    /// A product's operands shared with the threads that compute groups of its columns.
+    struct Shared<'e>(Shape<'e>);
+
+    // SAFETY: the pointers are only read, except C's, of which each thread writes its own
+    // columns; the caller waits for every thread before C is touched again.
+    unsafe impl Send for Shared<'_> {}
+    unsafe impl Sync for Shared<'_> {}
+
+    impl Shared<'_> {
+        /// [`Shape::packed_columns`] on this thread's copy buffer.
+        ///
+        /// # Safety
+        /// As for the product's [`Shape`].
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn columns(&self, m: usize, start: usize, end: usize) {
+            PACKED.with_borrow_mut(|buf| self.0.packed_columns(m, start, end, buf))
+        }
+    }
+
+    /// Whether [`gemm`] copies B's panels ([`PACK_MIN_ROWS`], [`panel_spills`]).
+    pub(super) fn will_pack(m: usize, k: usize, ldb: usize) -> bool {
+        m >= PACK_MIN_ROWS && panel_spills(k, ldb)
     }
 
     /// The operands of one product, as raw pointers (bounds were checked by the caller).
@@ -379,18 +449,56 @@ mod fma {
     }
 
     impl Shape<'_> {
+        /// [`Self::packed`], its 16-column panels shared out over the calling thread and the
+        /// team of `threads`, each with its own copy buffer, writing its panels' columns of C.
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn packed_over_threads(&self, m: usize, n: usize, threads: usize) {
+            let panels = n.div_ceil(16);
+            let team = if threads > 1 && panels > 1 && m * n * self.k >= crate::nn::parallel::MIN_WORK {
+                crate::nn::parallel::team(threads)
+            } else {
+                None
+            };
+            // Each thread takes the next panel as it finishes one, so a thread whose core is
+            // slower (another tenant, or colder caches for operands the caller just wrote)
+            // takes fewer. Which thread computes a panel does not change its bits.
+            let next = std::sync::atomic::AtomicUsize::new(0);
+            let shared = Shared(*self);
+            let split = team.is_some_and(|team| {
+                team.run(&|_| loop {
+                    let panel = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if panel >= panels {
+                        break;
+                    }
+                    let start = panel * 16;
+                    // SAFETY: as for the caller's product; each panel's columns are one thread's.
+                    unsafe { shared.columns(m, start, (start + 16).min(n)) };
+                })
+            });
+            if !split {
+                PACKED.with_borrow_mut(|buf| self.packed(m, n, buf));
+            }
+        }
+
         /// Every panel of B copied, one at a time, into `buf` (`k` rows of 16, or of 8 for the
         /// last 1–15 columns, zero-filled past the valid ones), then its row blocks run on
         /// the copy. The products are the same multiply-adds in the same order, so C gets the
         /// same bits as from B in place.
         #[target_feature(enable = "avx2,fma")]
         unsafe fn packed(&self, m: usize, n: usize, buf: &mut Vec<f32>) {
+            self.packed_columns(m, 0, n, buf)
+        }
+
+        /// [`Self::packed`] for columns `start..n` of C only (`start` a multiple of 16, so
+        /// the panels are those of the whole product).
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn packed_columns(&self, m: usize, start: usize, n: usize, buf: &mut Vec<f32>) {
             let k = self.k;
             if buf.len() < 16 * k {
                 buf.resize(16 * k, 0.0);
             }
             let pb = buf.as_mut_ptr();
-            let mut j0 = 0;
+            let mut j0 = start;
             while j0 < n {
                 let width = if n - j0 >= 16 {
                     16
@@ -1036,6 +1144,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A product split over threads by rows gives the unsplit product's bits, for every
+    /// layout the engine uses (rows of A, A read transposed, an activation derivative in the
+    /// store, the forward from W), with pieces that end inside a register block.
+    #[test]
+    fn products_split_over_threads_give_the_same_bits() {
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (m, n, k) = (101, 130, 96);
+        assert!(m * n * k >= crate::nn::parallel::MIN_WORK);
+        let a: Vec<f32> = (0..(m + 1) * (k + 1)).map(|i| (i as f32 * 0.37).sin()).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
+        let act: Vec<f32> = (0..m * n).map(|i| (i as f32 * 0.71).sin()).collect();
+        let bias: Vec<f32> = (0..n).map(|j| j as f32 * 0.1).collect();
+        let run = |threads: usize, strided: bool, grad: bool| {
+            let (rsa, csa) = if strided { (1, m + 1) } else { (k + 1, 1) };
+            let epilogue = if grad { Epilogue::Grad(Activation::Relu, &act) } else { Epilogue::Relu };
+            let mut c = vec![0.25; m * n];
+            crate::nn::parallel::with_threads(threads, || {
+                gemm(m, n, k, &a, rsa, csa, &b, n, &mut c, n, Init::Acc, epilogue)
+            });
+            c
+        };
+        for strided in [false, true] {
+            for grad in [false, true] {
+                let one = run(1, strided, grad);
+                for threads in [2, 3] {
+                    assert_eq!(
+                        bits(&run(threads, strided, grad)),
+                        bits(&one),
+                        "{threads} threads, strided {strided}"
+                    );
+                }
+            }
+        }
+        let w: Vec<f32> = (0..n * k).map(|i| (i as f32 * 0.29).cos()).collect();
+        let forward = |threads: usize| {
+            let (mut y, mut wt) = (vec![0.0; m * n], vec![0.0; n * k]);
+            crate::nn::parallel::with_threads(threads, || {
+                gemm_weights(m, n, k, &a[..m * k], &w, &mut wt, &mut y, Init::Bias(&bias), Epilogue::Relu)
+            });
+            y
+        };
+        assert_eq!(bits(&forward(2)), bits(&forward(1)), "forward from W");
     }
 
     #[test]

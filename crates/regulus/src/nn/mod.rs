@@ -53,6 +53,7 @@ mod loss;
 pub(crate) mod matmul;
 mod mlp;
 pub(crate) mod norm;
+pub mod parallel;
 mod rmsprop;
 mod sde;
 mod serialize;

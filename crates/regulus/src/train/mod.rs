@@ -71,6 +71,10 @@ pub struct LoopConfig {
     /// Write TensorBoard event files in `tb/` beside the CSV logs (Stable-Baselines3's tag
     /// names; see [`board`]). Default true.
     pub tensorboard: bool,
+    /// Threads for each large matrix product of the updates (and of acting on a batch), split
+    /// by rows of the result ([`crate::nn::parallel`]): the results are the same bits for
+    /// any count. Default 1; worth it for networks of [256, 256] and above.
+    pub threads: usize,
 }
 
 impl Default for LoopConfig {
@@ -89,6 +93,7 @@ impl Default for LoopConfig {
             log_updates_every: 100,
             normalize_observations: false,
             tensorboard: true,
+            threads: 1,
         }
     }
 }
@@ -111,6 +116,13 @@ impl LoopConfig {
         }
         if self.log_updates_every == 0 {
             return bad("log_updates_every must be at least 1");
+        }
+        if !(1..=crate::nn::parallel::MAX_THREADS).contains(&self.threads) {
+            return Err(TrainError::Config(format!(
+                "threads must be between 1 and {}, got {}",
+                crate::nn::parallel::MAX_THREADS,
+                self.threads
+            )));
         }
         Ok(())
     }

@@ -481,7 +481,7 @@ fn drive(
 ) -> Result<TrainSummary, TrainError> {
     let lc = &config.loop_config;
     let mut eval_env = config.make_env()?;
-    match learner {
+    crate::nn::parallel::with_threads(lc.threads, || match learner {
         Learner::OffPolicy(agent) => {
             let mut env = config.make_env()?;
             let replay = replay.expect("an off-policy run has a replay buffer");
@@ -500,7 +500,7 @@ fn drive(
             let mut envs = config.make_vec_env(agent.rollout_spec().n_envs)?;
             on_policy::train(lc, &mut envs, eval_env.as_mut(), agent.as_mut(), state, dir, progress)
         }
-    }
+    })
 }
 
 /// Builds a fresh learner for `config`, with its replay buffer when it is off-policy.

@@ -1,0 +1,49 @@
+//! `loop.threads`: a run whose large products are split over threads ends with the same
+//! network, bit for bit, as the same run on one thread.
+
+use regulus::train::run::{train_in_memory, TrainConfig};
+use std::ops::ControlFlow;
+
+fn trained_bytes(threads: usize) -> Vec<u8> {
+    let toml = format!(
+        r#"
+env = "Pendulum-v1"
+agent = "td3"
+seed = 3
+
+[loop]
+total_steps = 400
+learning_starts = 100
+buffer_size = 1000
+eval_every = 0
+checkpoint_every = 0
+threads = {threads}
+
+[td3]
+hidden = [256, 256]
+batch_size = 64
+"#
+    );
+    let config = TrainConfig::from_toml(&toml).expect("a valid config");
+    let run = train_in_memory(&config, &mut |_| ControlFlow::Continue(())).expect("it trains");
+    assert_eq!(run.summary.update_time.calls, 300);
+    let mut bytes = Vec::new();
+    run.learner.agent().save(&mut bytes).expect("it saves");
+    bytes
+}
+
+#[test]
+fn two_threads_train_the_bits_of_one() {
+    let one = trained_bytes(1);
+    assert_eq!(trained_bytes(2), one);
+}
+
+#[test]
+fn a_thread_count_out_of_range_is_explained() {
+    for bad in [0, 65] {
+        let toml = format!("env = \"Pendulum-v1\"\nagent = \"td3\"\n[loop]\nthreads = {bad}\n");
+        let checked = TrainConfig::from_toml(&toml).and_then(|c| c.validate());
+        let msg = checked.expect_err("rejected").to_string();
+        assert!(msg.contains("threads must be between 1 and 64"), "{msg}");
+    }
+}
