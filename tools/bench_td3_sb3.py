@@ -2,6 +2,7 @@
 """Train Stable-Baselines3's TD3 on Pendulum-v1 for 20,000 steps and time it.
 
     python tools/bench_td3_sb3.py [--seed 0] [--steps 20000] [--net 400,300] [--episodes 10]
+                                  [--learning-starts 10000] [--threads 1]
 
 The counterpart of ``regulus train --env Pendulum-v1 --agent td3`` with its preset
 ``configs/Pendulum-v1.td3.toml`` (rl-baselines3-zoo's tuned TD3 hyperparameters for
@@ -10,7 +11,8 @@ sigma 0.1, train_freq (1, "episode") with gradient_steps -1 (one update per coll
 run at the end of each 200-step episode), learning rate 1e-3, net_arch ``--net`` for actor and
 critics; everything else is SB3's TD3 default (batch 256, tau 0.005, policy_delay 2,
 target_policy_noise 0.2, target_noise_clip 0.5, two critics). The model runs on the CPU on one
-thread (``torch.set_num_threads(1)``), like regulus.
+thread (``torch.set_num_threads(1)``), like regulus, or on ``--threads`` (torch's intra-op
+threads, for the side-by-side with ``loop.threads``).
 
 Timed: ``model.learn(steps)`` alone, in wall-clock seconds (``time.perf_counter``) and CPU
 seconds, user + system (``time.process_time``). After training, ``evaluate_policy`` runs
@@ -41,6 +43,8 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=20_000)
     parser.add_argument("--net", default="400,300", help="hidden widths, comma-separated")
     parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--learning-starts", type=int, default=10_000)
+    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args(argv)
     net = [int(w) for w in args.net.split(",")]
 
@@ -52,7 +56,7 @@ def main(argv=None):
             env,
             learning_rate=1e-3,
             buffer_size=200_000,
-            learning_starts=10_000,
+            learning_starts=args.learning_starts,
             gamma=0.98,
             train_freq=(1, "episode"),
             gradient_steps=-1,
@@ -64,7 +68,7 @@ def main(argv=None):
         )
 
     record = {"seed": args.seed, "steps": args.steps, "net": net}
-    sb3_timing.time_and_evaluate(ENV_ID, build_model, args.steps, args.episodes, record)
+    sb3_timing.time_and_evaluate(ENV_ID, build_model, args.steps, args.episodes, record, args.threads)
     return 0
 
 

@@ -26,12 +26,12 @@ from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 
-def time_and_evaluate(env_id, build_model, steps, episodes, record):
-    """Builds the model on one torch thread, times ``model.learn(steps)`` (wall-clock and CPU
+def time_and_evaluate(env_id, build_model, steps, episodes, record, threads=1):
+    """Builds the model on ``threads`` torch threads (intra-op; inter-op 1), times ``model.learn(steps)`` (wall-clock and CPU
     seconds), evaluates ``episodes`` deterministic episodes on a fresh ``env_id`` in a
     ``Monitor`` seeded with 0, and prints ``record`` with the timings, the returns, the thread
     count and the versions as one JSON line."""
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     try:
         torch.set_num_interop_threads(1)
     except RuntimeError:  # already set (only possible before any parallel work)

@@ -2,10 +2,9 @@
 
 use crate::plot;
 use anyhow::{bail, Context, Result};
-use regulus::policy::{run_episodes, EpisodeResults};
 use regulus::train::overrides::{resolve_run, ConfigSource, RunRequest};
 use regulus::train::run::{self, TrainConfig};
-use regulus::train::{mean_std, Progress};
+use regulus::train::Progress;
 use serde_json::json;
 use std::ops::ControlFlow;
 use std::path::PathBuf;
@@ -207,29 +206,20 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let run::TrainedRun { mut policy, mut env, config } = run::load_policy(&args.run)?;
-    // Episode k starts from the reset seeded seed + k, as in the training loop's evaluations.
-    let EpisodeResults { returns, lengths, success_rate } =
-        run_episodes(env.as_mut(), policy.as_mut(), args.episodes, args.seed)?;
-    let (mean, std) = mean_std(&returns);
-    let mean_length = lengths.iter().sum::<usize>() as f64 / lengths.len() as f64;
+    let e = regulus::train::evaluation::evaluate_run(&args.run, args.episodes, args.seed)?;
     if args.json {
-        let mut v = json!({
-            "env": config.env, "agent": config.agent.name(), "mean_return": mean, "std_return": std,
-            "returns": returns, "lengths": lengths, "mean_length": mean_length,
-        });
-        if let Some(rate) = success_rate {
-            v["success_rate"] = json!(rate);
-        }
-        println!("{v}");
+        println!("{}", serde_json::to_string(&e)?);
     } else {
         let success =
-            success_rate.map(|r| format!(", goal reached in {:.0} %", 100.0 * r)).unwrap_or_default();
+            e.success_rate.map(|r| format!(", goal reached in {:.0} %", 100.0 * r)).unwrap_or_default();
         println!(
-            "{} on {}: mean return {mean:.2} ± {std:.2} over {} episodes of {mean_length:.1} steps on average{success}",
-            config.agent.name(),
-            config.env,
-            returns.len()
+            "{} on {}: mean return {:.2} ± {:.2} over {} episodes of {:.1} steps on average{success}",
+            e.agent,
+            e.env,
+            e.mean_return,
+            e.std_return,
+            e.returns.len(),
+            e.mean_length
         );
     }
     Ok(())

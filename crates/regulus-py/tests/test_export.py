@@ -97,13 +97,13 @@ def _check(run, tmp_path, hybrid=False):
     lib = _compile(tmp_path / "policy.c", tmp_path)
 
     if info["discrete"]:
-        rust = np.array([policy.predict(o.astype(np.float64)) for o in obs])
+        rust, _ = policy.predict(obs)
         assert onnx_out[0].dtype == np.int64 and onnx_out[0].shape == (N,)
         assert (onnx_out[0] == rust).all()
         assert onnx_out[1].shape == (N, info["discrete"])
         assert (_c_act(lib, "regulus_policy_act", obs, 1)[:, 0] == rust).all()
         return
-    rust = np.array([_physical(info, policy.predict(o.astype(np.float64))) for o in obs])
+    rust = _physical(info, policy.predict(obs)[0].astype(np.float64))
     assert onnx_out[0].shape == (N, info["act_dim"])
     assert np.abs(onnx_out[0] - rust).max() <= TOLERANCE
     assert np.abs(_c_act(lib, "regulus_policy_act", obs, info["act_dim"]) - rust).max() <= TOLERANCE

@@ -158,7 +158,8 @@ def test_train_load_and_predict(tmp_path):
     )
     assert summary["steps"] == 3000 and seen and seen == sorted(seen)
     policy = regulus.load(summary["run_dir"])
-    assert policy.predict([0.0, 0.0, 0.01, 0.0]) in (0, 1)
+    action, state = policy.predict([0.0, 0.0, 0.01, 0.0])
+    assert action.shape == () and int(action) in (0, 1) and state is None
     # A callback returning False stops the run.
     stopped = regulus.train("CartPole-v1", "dqn", str(tmp_path / "run2"),
                             config="[loop]\ntotal_steps = 3000\neval_every = 0\n", callback=lambda m: False)
@@ -176,7 +177,7 @@ def test_the_policy_gradient_agents_train_on_discrete_actions(tmp_path, agent, s
                             config=f"[loop]\ntotal_steps = 2000\neval_every = 0\n{section}")
     assert summary["steps"] >= 2000
     policy = regulus.load(summary["run_dir"])
-    assert policy.predict([0.0, 0.0, 0.01, 0.0]) in (0, 1)
+    assert int(policy.predict([0.0, 0.0, 0.01, 0.0])[0]) in (0, 1)
 
 
 def test_a_callbacks_exception_stops_the_run_and_is_raised(tmp_path):

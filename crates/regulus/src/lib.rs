@@ -26,5 +26,6 @@ pub mod nn;
 pub mod plant;
 pub mod policy;
 pub mod replay;
+pub mod simulate;
 pub mod study;
 pub mod train;

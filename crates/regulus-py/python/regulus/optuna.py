@@ -59,7 +59,8 @@ def objective(env_id: str, agent: str, out: str, *, space: Callable, steps: Opti
                 return False
             return None
 
-        _train(env_id, agent, run_dir, steps=steps, seed=seed, config=config, set=overrides, callback=report)
+        _train(env_id, agent, run_dir, steps=steps, seed=seed, config=config, set=overrides, callback=report,
+               eval_episodes=0)
         trial.set_user_attr("run_dir", run_dir)
         if pruned:
             raise optuna.TrialPruned(f"pruned at step {pruned[0]}")

@@ -77,12 +77,12 @@ def train_job(job: dict, run_dir: str) -> dict:
         if existing != job["config"]:
             raise RuntimeError(f"{run_dir} holds a run with another config (another scale or preset); "
                                "reproduce into a new --out directory")
-        summary = train("", "", run_dir, resume=True)
+        summary = train("", "", run_dir, resume=True, eval_episodes=0)
     else:
         if os.path.exists(run_dir):
             # A run stopped before its first checkpoint holds nothing worth keeping.
             shutil.rmtree(run_dir)
-        summary = train(job["env"], job["agent"], run_dir, config=job["config"])
+        summary = train(job["env"], job["agent"], run_dir, config=job["config"], eval_episodes=0)
     if summary["interrupted"]:
         raise RuntimeError(f"the run in {run_dir} was interrupted")
     return summary

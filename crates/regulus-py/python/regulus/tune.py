@@ -118,10 +118,10 @@ def train_function(config: dict) -> None:
         return None
 
     if checkpoint is not None:
-        _train("", "", run_dir, steps=config.get("steps"), resume=True, callback=report)
+        _train("", "", run_dir, steps=config.get("steps"), resume=True, callback=report, eval_episodes=0)
     else:
         _train(config["env"], config["agent"], run_dir, steps=config.get("steps"), seed=config.get("seed"),
-               config=config.get("config"), set=overrides, callback=report)
+               config=config.get("config"), set=overrides, callback=report, eval_episodes=0)
         if last["reports"] == 0:
             raise ValueError("the trial's run evaluated never, so it reported nothing to Tune: "
                              "set loop.eval_every above 0 and below the run's steps")

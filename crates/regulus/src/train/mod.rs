@@ -12,6 +12,7 @@
 
 pub mod board;
 pub mod checkpoint;
+pub mod evaluation;
 pub mod interrupt;
 pub mod metrics;
 pub mod off_policy;
