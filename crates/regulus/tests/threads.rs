@@ -1,14 +1,14 @@
-//! `loop.threads`: a run whose large products are split over threads ends with the same
-//! network, bit for bit, as the same run on one thread.
+//! `loop.threads`: a run whose large products (and twin critics) are split over threads ends
+//! with the same networks, bit for bit, as the same run on one thread.
 
 use regulus::train::run::{train_in_memory, TrainConfig};
 use std::ops::ControlFlow;
 
-fn trained_bytes(threads: usize) -> Vec<u8> {
+fn trained_bytes(agent: &str, threads: usize) -> Vec<u8> {
     let toml = format!(
         r#"
 env = "Pendulum-v1"
-agent = "td3"
+agent = "{agent}"
 seed = 3
 
 [loop]
@@ -19,7 +19,7 @@ eval_every = 0
 checkpoint_every = 0
 threads = {threads}
 
-[td3]
+[{agent}]
 hidden = [256, 256]
 batch_size = 64
 "#
@@ -33,9 +33,12 @@ batch_size = 64
 }
 
 #[test]
-fn two_threads_train_the_bits_of_one() {
-    let one = trained_bytes(1);
-    assert_eq!(trained_bytes(2), one);
+fn two_and_three_threads_train_the_bits_of_one() {
+    for agent in ["td3", "sac"] {
+        let one = trained_bytes(agent, 1);
+        assert_eq!(trained_bytes(agent, 2), one, "{agent} on 2 threads");
+        assert_eq!(trained_bytes(agent, 3), one, "{agent} on 3 threads");
+    }
 }
 
 #[test]

@@ -21,6 +21,22 @@ pub(crate) struct Critic {
     pub q: Vec<f32>,
     /// dL/dQ_j of the batch.
     pub grad_q: Vec<f32>,
+    /// dL/d[s | a] of the batch, for an actor's step through Q_j.
+    pub grad_input: Vec<f32>,
+    /// This critic's part of the last update's loss, gradient norm and mean Q, kept here so
+    /// the critics can update on their own threads and be summed in their order after.
+    pub last: CriticStats,
+}
+
+/// One critic's numbers from an update.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct CriticStats {
+    /// Its loss.
+    pub loss: f64,
+    /// Its gradient's norm (or squared norm, as the agent sums them).
+    pub norm: f64,
+    /// Mean Q over the batch.
+    pub mean_q: f64,
 }
 
 impl Critic {
@@ -34,6 +50,8 @@ impl Critic {
             grads: vec![0.0; net.num_params()],
             q: vec![0.0; batch],
             grad_q: vec![0.0; batch],
+            grad_input: vec![0.0; batch * spec.input],
+            last: CriticStats::default(),
             net,
         }
     }

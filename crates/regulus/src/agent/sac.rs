@@ -29,6 +29,7 @@ use super::critic::{critic_input, Critic};
 use super::persist::{self, Slot};
 use super::{Agent, AgentError, OffPolicyAgent, UpdateStats};
 use crate::env::EnvError;
+use crate::nn::parallel::for_each_mut;
 use crate::nn::{
     clip_grad_norm, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec, TanhGaussian,
 };
@@ -170,7 +171,6 @@ pub struct Sac {
     next_raw: Vec<f32>,
     q_in: Vec<f32>,
     y: Vec<f32>,
-    grad_q_in: Vec<f32>,
     grad_action: Vec<f32>,
     grad_log_prob: Vec<f32>,
     grad_raw: Vec<f32>,
@@ -245,7 +245,6 @@ impl Sac {
             next_raw: vec![0.0; b * 2 * act_dim],
             q_in: vec![0.0; b * (obs_dim + act_dim)],
             y: vec![0.0; b],
-            grad_q_in: vec![0.0; b * (obs_dim + act_dim)],
             grad_action: vec![0.0; b * act_dim],
             grad_log_prob: vec![0.0; b],
             grad_raw: vec![0.0; b * 2 * act_dim],
@@ -403,9 +402,10 @@ impl OffPolicyAgent for Sac {
         self.actor.predict(&self.batch.next_obs, b, &mut self.next_raw);
         let (next_a, next_logp) = self.next_head.sample(&self.next_raw, b, &mut self.rng);
         critic_input(&mut self.q_in, &self.batch.next_obs, next_a, od, ad);
-        for c in self.critics.iter_mut() {
-            c.target.predict(&self.q_in, b, &mut c.q);
-        }
+        // The twin critics' work runs side by side with `loop.threads` (`for_each_mut`); what
+        // they give is combined below in the critics' order, as one thread would.
+        let q_in = &self.q_in;
+        for_each_mut(&mut self.critics, |_, c| c.target.predict(q_in, b, &mut c.q));
         let [c1, c2] = &self.critics;
         #[allow(clippy::needless_range_loop)]
         for i in 0..b {
@@ -415,19 +415,26 @@ impl OffPolicyAgent for Sac {
 
         // 5. Critic step: J_Q = ½ Σ_j mse(Q_j(o, a), y).
         critic_input(&mut self.q_in, &self.batch.obs, &self.batch.actions, od, ad);
-        let mut critic_loss = 0.0f64;
-        let mut batch_means = [0.0f64; 2];
-        let mut grad_norm = 0.0f64;
-        for (c, batch_mean) in self.critics.iter_mut().zip(&mut batch_means) {
-            let q = c.net.forward(&self.q_in, b, &mut c.cache);
-            *batch_mean = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
-            critic_loss += 0.5 * mse(q, &self.y, None, &mut c.grad_q) as f64;
+        let (q_in, y) = (&self.q_in, &self.y);
+        for_each_mut(&mut self.critics, |_, c| {
+            let q = c.net.forward(q_in, b, &mut c.cache);
+            let batch_mean = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
+            let loss = 0.5 * mse(q, y, None, &mut c.grad_q) as f64;
             c.grad_q.iter_mut().for_each(|g| *g *= 0.5);
             c.grads.fill(0.0);
             c.net.backward(&mut c.cache, &c.grad_q, &mut c.grads, None);
             // The norm only, for the log (SAC clips nothing).
-            grad_norm += (clip_grad_norm(&mut c.grads, f32::INFINITY) as f64).powi(2);
+            let norm_sq = (clip_grad_norm(&mut c.grads, f32::INFINITY) as f64).powi(2);
             c.adam.step(c.net.params_mut(), &c.grads);
+            c.last = super::critic::CriticStats { loss, norm: norm_sq, mean_q: batch_mean };
+        });
+        let (mut critic_loss, mut grad_norm) = (0.0f64, 0.0f64);
+        let mut batch_means = [0.0f64; 2];
+        for (c, batch_mean) in self.critics.iter().zip(&mut batch_means) {
+            let (mean, loss, norm_sq) = (c.last.mean_q, c.last.loss, c.last.norm);
+            *batch_mean = mean;
+            critic_loss += loss;
+            grad_norm += norm_sq;
         }
         let [mean_q, mean_q2] = batch_means;
 
@@ -435,9 +442,10 @@ impl OffPolicyAgent for Sac {
         //    dJ/dQ_j is −1/B on the row's smaller critic (the first on ties, like torch.min);
         //    dJ/dã sums what flows back through both critics' inputs; dJ/dlog π = α/B.
         critic_input(&mut self.q_in, &self.batch.obs, self.head.actions(), od, ad);
-        for c in self.critics.iter_mut() {
-            c.net.forward(&self.q_in, b, &mut c.cache);
-        }
+        let q_in = &self.q_in;
+        for_each_mut(&mut self.critics, |_, c| {
+            c.net.forward(q_in, b, &mut c.cache);
+        });
         let inv_b = 1.0 / b as f32;
         let mut actor_loss = 0.0f64;
         {
@@ -452,10 +460,12 @@ impl OffPolicyAgent for Sac {
         }
         actor_loss /= b as f64;
         self.grad_action.fill(0.0);
-        for c in self.critics.iter_mut() {
-            // Only dJ/dã: the critics' parameters are not trained by the policy step.
-            c.net.backward_input(&mut c.cache, &c.grad_q, &mut self.grad_q_in);
-            for (ga, row) in self.grad_action.chunks_exact_mut(ad).zip(self.grad_q_in.chunks_exact(od + ad)) {
+        // Only dJ/dã: the critics' parameters are not trained by the policy step.
+        for_each_mut(&mut self.critics, |_, c| {
+            c.net.backward_input(&mut c.cache, &c.grad_q, &mut c.grad_input)
+        });
+        for c in &self.critics {
+            for (ga, row) in self.grad_action.chunks_exact_mut(ad).zip(c.grad_input.chunks_exact(od + ad)) {
                 for (g, r) in ga.iter_mut().zip(&row[od..]) {
                     *g += r;
                 }
@@ -471,9 +481,7 @@ impl OffPolicyAgent for Sac {
         self.updates += 1;
         if self.updates.is_multiple_of(self.config.target_update_interval) {
             let tau = self.config.tau as f32;
-            for c in self.critics.iter_mut() {
-                polyak_update(c.target.params_mut(), c.net.params(), tau);
-            }
+            for_each_mut(&mut self.critics, |_, c| polyak_update(c.target.params_mut(), c.net.params(), tau));
         }
         UpdateStats {
             loss: critic_loss,

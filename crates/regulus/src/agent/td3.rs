@@ -57,6 +57,7 @@ use super::critic::{critic_input, write_actions, write_observations, Critic};
 use super::dqn::QLoss;
 use super::persist::{self, Slot};
 use super::{Agent, AgentError, OffPolicyAgent, UpdateStats};
+use crate::nn::parallel::for_each_mut;
 use crate::nn::{
     clip_grad_norm, huber, mse, polyak_update, Activation, Adam, AdamConfig, Cache, Mlp, MlpSpec,
 };
@@ -356,9 +357,8 @@ pub struct Td3 {
     next_sa: Vec<f32>,
     /// μ′(s′) then ã, `batch × act_dim`.
     next_act: Vec<f32>,
-    /// min_j Q′_j(s′, ã), and one critic's Q′_j.
+    /// min_j Q′_j(s′, ã).
     target_q: Vec<f32>,
-    target_q_j: Vec<f32>,
     /// TD targets y and |Q_1 − y|.
     y: Vec<f32>,
     td: Vec<f32>,
@@ -454,7 +454,6 @@ impl Td3 {
             next_sa: vec![0.0; b * sa_dim],
             next_act: vec![0.0; b * act_dim],
             target_q: vec![0.0; b],
-            target_q_j: vec![0.0; b],
             y: vec![0.0; b],
             td: vec![0.0; b],
             grad_sa: vec![0.0; b * sa_dim],
@@ -569,14 +568,16 @@ impl Td3 {
             }
         }
         critic_input(&mut self.next_sa, &self.batch.next_obs, &self.next_act, o, d);
-        // 3. Clipped double-Q target (line 23): y = r + γ (1 − d) min_j Q′_j(s′, ã).
-        for (j, critic) in self.critics.iter().enumerate() {
-            let out = if j == 0 { &mut self.target_q } else { &mut self.target_q_j };
-            critic.target.predict(&self.next_sa, b, out);
-            if j > 0 {
-                for (m, &q) in self.target_q.iter_mut().zip(&self.target_q_j) {
-                    *m = m.min(q);
-                }
+        // 3. Clipped double-Q target (line 23): y = r + γ (1 − d) min_j Q′_j(s′, ã), each
+        //    Q′_j into its critic's `q`, side by side with `loop.threads`.
+        let next_sa = &self.next_sa;
+        for_each_mut(&mut self.critics, |_, critic| {
+            critic.target.predict(next_sa, b, &mut critic.q);
+        });
+        self.target_q.copy_from_slice(&self.critics[0].q);
+        for critic in &self.critics[1..] {
+            for (m, &q) in self.target_q.iter_mut().zip(&critic.q) {
+                *m = m.min(q);
             }
         }
         let gamma = self.config.gamma as f32;
@@ -623,42 +624,47 @@ impl Td3 {
 
         // 4. Critic update (lines 25–26): one Adam step on each
         //    L_j = (1/N) Σ w_i (Q_j(s_i, a_i) − y_i)².
-        let mut loss = 0.0f64;
         let weights = self.config.importance_weights.then_some(&self.batch.weights[..]);
-        for critic in self.critics.iter_mut() {
-            let q = critic.net.forward(&self.sa, b, &mut critic.cache);
+        let (sa, y, loss_kind, wd) =
+            (&self.sa, &self.y, self.config.critic_loss, self.config.critic_weight_decay as f32);
+        // Each critic's loss and gradient norm, side by side with `loop.threads`; summed below
+        // in the critics' order, as one thread would.
+        for_each_mut(&mut self.critics, |_, critic| {
+            let q = critic.net.forward(sa, b, &mut critic.cache);
             critic.q.copy_from_slice(q);
-            loss += match self.config.critic_loss {
-                QLoss::Mse => mse(&critic.q, &self.y, weights, &mut critic.grad_q),
-                QLoss::Huber => huber(&critic.q, &self.y, weights, &mut critic.grad_q),
+            let loss = match loss_kind {
+                QLoss::Mse => mse(&critic.q, y, weights, &mut critic.grad_q),
+                QLoss::Huber => huber(&critic.q, y, weights, &mut critic.grad_q),
             } as f64;
             critic.grads.fill(0.0);
             critic.net.backward(&mut critic.cache, &critic.grad_q, &mut critic.grads, None);
-            let wd = self.config.critic_weight_decay as f32;
             if wd > 0.0 {
                 for (g, &p) in critic.grads.iter_mut().zip(critic.net.params()) {
                     *g += wd * p;
                 }
             }
-        }
-        // One gradient norm over all critics (SB3 steps them with one optimizer).
-        let mut norm_sq = 0.0f64;
-        for critic in self.critics.iter_mut() {
-            let n = clip_grad_norm(&mut critic.grads, f32::INFINITY) as f64;
+            let norm = clip_grad_norm(&mut critic.grads, f32::INFINITY) as f64;
+            critic.last.loss = loss;
+            critic.last.norm = norm;
+        });
+        let (mut loss, mut norm_sq) = (0.0f64, 0.0f64);
+        for critic in &self.critics {
+            let (l, n) = (critic.last.loss, critic.last.norm);
+            loss += l;
             norm_sq += n * n;
         }
+        // One gradient norm over all critics (SB3 steps them with one optimizer).
         let grad_norm = norm_sq.sqrt();
-        if let Some(max) = self.config.max_grad_norm {
-            let coef = (max / (grad_norm + 1e-6)) as f32;
+        let coef = match self.config.max_grad_norm {
+            Some(max) => (max / (grad_norm + 1e-6)) as f32,
+            None => 1.0,
+        };
+        for_each_mut(&mut self.critics, |_, critic| {
             if coef < 1.0 {
-                for critic in self.critics.iter_mut() {
-                    critic.grads.iter_mut().for_each(|g| *g *= coef);
-                }
+                critic.grads.iter_mut().for_each(|g| *g *= coef);
             }
-        }
-        for critic in self.critics.iter_mut() {
             critic.adam.step(critic.net.params_mut(), &critic.grads);
-        }
+        });
         // New priorities |Q_1(s, a) − y| (Hou et al.'s prioritized DDPG; a no-op for uniform),
         // raised to `priority_floor` (LAP); a comparison rather than `max`, so that a NaN
         // still reaches the buffer's divergence check, and floor 0 changes nothing.

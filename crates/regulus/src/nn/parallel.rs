@@ -248,3 +248,40 @@ pub(crate) fn row_pieces(m: usize, n: usize, block: usize) -> Vec<(usize, usize)
     }
     out
 }
+
+/// Runs `f(i, &mut items[i])` for every item, the items shared out over this thread's count
+/// of threads (item i on thread i mod N, each thread's in order), and returns when all are
+/// done: for independent pieces of an update, such as the twin critics of TD3 and SAC, whose
+/// serial parts (thin layers, Adam) then run side by side too. Each item's work is what it
+/// would be alone (its products are not split again), so the bits are those of the loop.
+pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+    let threads = threads();
+    let team = if threads > 1 && items.len() > 1 { team(threads) } else { None };
+    if let Some(team) = team {
+        let slots: Vec<Mutex<Option<&mut T>>> = items.iter_mut().map(|t| Mutex::new(Some(t))).collect();
+        let ran = team.run(&|piece| {
+            // The products of a piece run whole: the team is this call's.
+            with_threads(1, || {
+                for (i, slot) in slots.iter().enumerate().skip(piece).step_by(threads) {
+                    let item = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
+                    if let Some(item) = item {
+                        f(i, item);
+                    }
+                }
+            })
+        });
+        if ran {
+            return;
+        }
+        // Another caller had the team: nothing was taken, so run them here.
+        for (i, slot) in slots.into_iter().enumerate() {
+            if let Some(item) = slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
+                f(i, item);
+            }
+        }
+        return;
+    }
+    for (i, item) in items.iter_mut().enumerate() {
+        f(i, item);
+    }
+}
