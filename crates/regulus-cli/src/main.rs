@@ -8,6 +8,7 @@ mod export;
 mod lqe;
 mod lqr;
 mod plot;
+mod plot_phase;
 mod plot_robot;
 mod reproduce;
 mod runs;

@@ -10,9 +10,13 @@ use std::path::PathBuf;
 
 /// Flags of `regulus study`.
 #[derive(clap::Args)]
-#[command(after_help = "Example: regulus study dp-vs-dqn --out out/dp-vs-dqn")]
+#[command(
+    after_help = "Example: regulus study dp-vs-dqn --out out/dp-vs-dqn\nExample: regulus study gridworld-noise-gamma --out out/noise-gamma"
+)]
 pub struct StudyArgs {
-    /// The study: `dp-vs-dqn` (thesis §3.1, Figs. 9–10).
+    /// The study: `dp-vs-dqn` (thesis §3.1, Figs. 9–10) or `gridworld-noise-gamma` (the
+    /// slides' "Value Iteration: Effect of noise and γ", swept over noise and γ).
+    #[arg(value_parser = ["dp-vs-dqn", "gridworld-noise-gamma"])]
     name: String,
     /// Graph MDP file (CSV or TOML) [default: the shipped 16-node layered graph].
     #[arg(long)]
@@ -23,36 +27,59 @@ pub struct StudyArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output directory.
-    #[arg(long, default_value = "out/dp-vs-dqn")]
-    out: PathBuf,
+    /// Output directory [default: out/STUDY].
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn write(path: &std::path::Path, text: &str) -> Result<()> {
+    regulus::files::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("could not write {} (is its directory writable?)", path.display()))
+}
+
+/// `regulus study gridworld-noise-gamma`: the sweep's CSV, the slides' rows against it
+/// (`table.md`, printed too) and the phase diagram.
+fn noise_gamma(out: &std::path::Path) -> Result<()> {
+    use regulus::study::noise_gamma::{run, NoiseGammaConfig};
+    let result = run(&NoiseGammaConfig::default())?;
+    std::fs::create_dir_all(out).with_context(|| format!("could not create {}", out.display()))?;
+    write(&out.join("noise_gamma.csv"), &result.csv())?;
+    write(&out.join("table.md"), &result.table())?;
+    crate::plot_phase::phase_diagram(&out.join("phase.png"), &result)?;
+    println!("{}", result.table());
+    let agree = result.rows.iter().filter(|r| r.agrees).count();
+    println!(
+        "{agree} of {} rows of the slides agree with the sweep; wrote {}",
+        result.rows.len(),
+        out.display()
+    );
+    Ok(())
 }
 
 /// Runs `regulus study`.
 pub fn run_study(args: &StudyArgs) -> Result<()> {
-    anyhow::ensure!(args.name == "dp-vs-dqn", "unknown study `{}`; available: dp-vs-dqn", args.name);
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&args.name));
+    if args.name == "gridworld-noise-gamma" {
+        return noise_gamma(&out);
+    }
     let graph = match &args.mdp {
         Some(p) => GraphMdp::from_path(p)?,
         None => GraphMdp::from_csv_str(regulus::study::dp_vs_dqn::LAYERED16_CSV)?,
     };
     let config = DpVsDqnConfig { episodes: args.episodes, seed: args.seed, ..DpVsDqnConfig::default() };
     let result = run(graph.mdp(), &config)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("could not create {}", args.out.display()))?;
-    regulus::files::write_atomic(&args.out.join("dp_vs_dqn.csv"), result.episodes_csv().as_bytes())
-        .with_context(|| {
-            format!(
-                "could not write {} (is its directory writable?)",
-                args.out.join("dp_vs_dqn.csv").display()
-            )
-        })?;
+    std::fs::create_dir_all(&out).with_context(|| format!("could not create {}", out.display()))?;
+    regulus::files::write_atomic(&out.join("dp_vs_dqn.csv"), result.episodes_csv().as_bytes()).with_context(
+        || format!("could not write {} (is its directory writable?)", out.join("dp_vs_dqn.csv").display()),
+    )?;
     let mut values = String::from("state,v_star,max_q\n");
     for (s, (v, q)) in result.optimal_values.iter().zip(&result.learned_values).enumerate() {
         let _ = writeln!(values, "{},{v},{q}", graph.name(s));
     }
-    regulus::files::write_atomic(&args.out.join("values.csv"), values.as_bytes()).with_context(|| {
-        format!("could not write {} (is its directory writable?)", args.out.join("values.csv").display())
+    regulus::files::write_atomic(&out.join("values.csv"), values.as_bytes()).with_context(|| {
+        format!("could not write {} (is its directory writable?)", out.join("values.csv").display())
     })?;
-    plot::draw_figure(&args.out.join("dp_vs_dqn.png"), &result.figure("dp_vs_dqn.png"))?;
+    plot::draw_figure(&out.join("dp_vs_dqn.png"), &result.figure("dp_vs_dqn.png"))?;
     let names = |p: &[usize]| p.iter().map(|&s| graph.name(s).to_string()).collect::<Vec<_>>().join(" → ");
     println!(
         "value iteration: optimal path {} (return {})",
@@ -66,6 +93,6 @@ pub fn run_study(args: &StudyArgs) -> Result<()> {
         result.mean_abs_errors.last().copied().unwrap_or(f64::NAN),
         result.mean_abs_errors.len()
     );
-    println!("wrote {}", args.out.display());
+    println!("wrote {}", out.display());
     Ok(())
 }

@@ -300,7 +300,11 @@ fn study_dp_vs_dqn_writes_its_data_and_figure() {
     assert_eq!(values.lines().count(), 17, "a header and one row per state of the 16-node graph");
     assert!(std::fs::metadata(dir.join("dp_vs_dqn.png")).unwrap().len() > 1000);
     let o = regulus(&["study", "dp-vs-dq", "--out", dir.to_str().unwrap()]);
-    assert!(!o.status.success() && stderr(&o).contains("available: dp-vs-dqn"), "{}", stderr(&o));
+    assert!(
+        !o.status.success() && stderr(&o).contains("possible values: dp-vs-dqn, gridworld-noise-gamma"),
+        "{}",
+        stderr(&o)
+    );
     // No episodes, or more than memory allows, is a clear error, not a panic or an abort.
     for episodes in ["0", "100000000000000"] {
         let o = regulus(&["study", "dp-vs-dqn", "--episodes", episodes, "--out", dir.to_str().unwrap()]);

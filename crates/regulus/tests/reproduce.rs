@@ -283,7 +283,9 @@ fn tiny_reproduction_is_complete_and_deterministic() {
     for f in &ra.findings {
         assert!(!f.claims.is_empty(), "{} has no claim", f.id);
         for c in &f.claims {
-            assert_eq!(c.values.len(), 2, "{}: {} values", f.id, c.statistic);
+            // The noise and γ sweep is computed exactly, once: its claims have one value.
+            let expected = if c.exact { 1 } else { 2 };
+            assert_eq!(c.values.len(), expected, "{}: {} values", f.id, c.statistic);
         }
         assert!(report.contains(&format!("`{}`", f.id)), "REPORT.md lacks {}", f.id);
         let expected = Verdict::all(f.claims.iter().map(|c| c.verdict()));
@@ -301,6 +303,7 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         "table2_swingup_cost.csv",
         "comparison_curves.csv",
         "dp_vs_dqn.csv",
+        "noise_gamma.csv",
         "mean_q_cartpole-balance_ddpg.csv",
         "pg_cartpole_curves.csv",
         "pg_gradient_variance.csv",
@@ -333,7 +336,7 @@ fn studies_run_one_at_a_time_add_up_to_one_report() {
     assert!(!report.contains("## 2. Learning stability"));
     assert!(
         report
-            .contains("Not run in this directory yet: roa, stability, swingup, comparison, pg, sensor-noise"),
+            .contains("Not run in this directory yet: roa, stability, swingup, noise-gamma, comparison, pg, sensor-noise"),
         "{report}"
     );
     assert!(first.findings.iter().all(|f| f.id == "dp-vs-dqn"));

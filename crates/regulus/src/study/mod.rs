@@ -6,6 +6,7 @@ pub mod dp_vs_dqn;
 pub mod figure;
 pub mod gradient_variance;
 pub mod logs;
+pub mod noise_gamma;
 pub mod reproduce;
 pub mod seeds;
 pub mod sweep;

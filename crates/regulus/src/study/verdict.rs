@@ -113,13 +113,23 @@ pub struct Claim {
     pub side: Side,
     /// The threshold the claim compares with.
     pub threshold: f64,
+    /// The statistic is computed exactly, not sampled over seeds (a sweep of a deterministic
+    /// solver): its single value is compared with the threshold as it is.
+    pub exact: bool,
 }
 
 impl Claim {
     /// The claim that `statistic` (one value per seed) lies on `side` of `threshold`.
     pub fn new(statistic: impl Into<String>, values: Vec<f64>, side: Side, threshold: f64) -> Self {
         let interval = Interval::t95(&values);
-        Self { statistic: statistic.into(), values, interval, side, threshold }
+        Self { statistic: statistic.into(), values, interval, side, threshold, exact: false }
+    }
+
+    /// The claim that an exactly computed `value` lies on `side` of `threshold`: agrees or
+    /// disagrees by the value itself (inconclusive only on the threshold), with no interval.
+    pub fn exact(statistic: impl Into<String>, value: f64, side: Side, threshold: f64) -> Self {
+        let interval = Interval { mean: value, lo: value, hi: value, n: 1 };
+        Self { statistic: statistic.into(), values: vec![value], interval, side, threshold, exact: true }
     }
 
     /// The same claim about a statistic that can only take values in `[lo, hi]` (a share in
@@ -134,7 +144,7 @@ impl Claim {
     /// The verdict of the interval against the threshold (see the module docs).
     pub fn verdict(&self) -> Verdict {
         let Interval { lo, hi, n, .. } = self.interval;
-        if n < 2 || lo.is_nan() || hi.is_nan() {
+        if (n < 2 && !self.exact) || lo.is_nan() || hi.is_nan() {
             return Verdict::Inconclusive;
         }
         let (claimed, other) = match self.side {
@@ -156,6 +166,15 @@ impl Claim {
             Side::Above => ">",
             Side::Below => "<",
         };
+        if self.exact {
+            return format!(
+                "{}: {:.*} (exact; claimed: {op} {})",
+                self.statistic,
+                digits,
+                self.interval.mean,
+                trim_number(self.threshold, digits)
+            );
+        }
         format!(
             "{}: {} over {} seeds (thesis: {op} {})",
             self.statistic,

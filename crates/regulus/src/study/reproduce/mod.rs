@@ -22,6 +22,7 @@ pub mod comparison;
 pub mod dp_vs_dqn;
 pub mod estimate;
 pub mod finding;
+pub mod noise_gamma;
 pub mod plan;
 pub mod policy_gradients;
 pub mod report;
@@ -266,6 +267,7 @@ fn measure(
     let stability = if study(Study::Stability) { Some(stability::run(runs, &seeds)?) } else { None };
     let swingup = if study(Study::Swingup) { Some(swingup::run(runs, budget, &seeds)?) } else { None };
     let dp = if study(Study::DpVsDqn) { Some(dp_vs_dqn::run(budget, &seeds)?) } else { None };
+    let noise_gamma = if study(Study::NoiseGamma) { Some(noise_gamma::run()?) } else { None };
     let comparison =
         if study(Study::Comparison) { Some(comparison::run(runs, budget, &seeds)?) } else { None };
     let pg =
@@ -273,5 +275,17 @@ fn measure(
     let sensor =
         if study(Study::SensorNoise) { Some(sensor_noise::run(runs, budget, &seeds)?) } else { None };
     let safety = if study(Study::Safety) { Some(safety::run(runs, budget, &seeds)?) } else { None };
-    Ok(Results { budget: budget.clone(), seeds, roa, stability, swingup, dp, comparison, pg, sensor, safety })
+    Ok(Results {
+        budget: budget.clone(),
+        seeds,
+        roa,
+        stability,
+        swingup,
+        dp,
+        noise_gamma,
+        comparison,
+        pg,
+        sensor,
+        safety,
+    })
 }

@@ -134,6 +134,8 @@ pub enum Study {
     Swingup,
     /// Value iteration against a DQN on a graph MDP (thesis §3.1, Figs. 9–10).
     DpVsDqn,
+    /// The slides' "Value Iteration: Effect of noise and γ", swept over noise and γ.
+    NoiseGamma,
     /// DDPG, DDPG-PER and TD3 on the same tasks (survey §5).
     Comparison,
     /// The slides' policy gradients: REINFORCE with and without a baseline, the simple
@@ -152,11 +154,12 @@ pub enum Study {
 
 impl Study {
     /// Every study, in the report's order.
-    pub const ALL: [Study; 8] = [
+    pub const ALL: [Study; 9] = [
         Study::Roa,
         Study::Stability,
         Study::Swingup,
         Study::DpVsDqn,
+        Study::NoiseGamma,
         Study::Comparison,
         Study::PolicyGradients,
         Study::SensorNoise,
@@ -170,6 +173,7 @@ impl Study {
             Study::Stability => "stability",
             Study::Swingup => "swingup",
             Study::DpVsDqn => "dp-vs-dqn",
+            Study::NoiseGamma => "noise-gamma",
             Study::Comparison => "comparison",
             Study::PolicyGradients => "pg",
             Study::SensorNoise => "sensor-noise",
@@ -601,7 +605,7 @@ pub fn study_runs(study: Study) -> Vec<StudyRun> {
         }
         Study::Stability => runs.extend(STABILITY_RUNS.iter().map(|(e, a)| StudyRun::preset(e, a))),
         Study::Swingup => runs.extend(SWINGUP_ENVS.iter().map(|e| StudyRun::preset(e, "td3"))),
-        Study::DpVsDqn => {}
+        Study::DpVsDqn | Study::NoiseGamma => {}
         Study::Comparison => {
             for env in COMPARISON_ENVS {
                 runs.extend(COMPARISON_AGENTS.iter().map(|a| StudyRun::preset(env, a)));

@@ -4,7 +4,10 @@
 use super::finding::Finding;
 use super::plan::{Study, BALANCE_AGENTS};
 use super::results::Results;
-use super::{comparison, dp_vs_dqn, label, policy_gradients, roa, safety, sensor_noise, stability, swingup};
+use super::{
+    comparison, dp_vs_dqn, label, noise_gamma, policy_gradients, roa, safety, sensor_noise, stability,
+    swingup,
+};
 use crate::study::verdict::Verdict;
 use std::fmt::Write as _;
 
@@ -101,6 +104,9 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
     }
     if results.dp.is_some() {
         dp_vs_dqn::section(&mut s, b, findings);
+    }
+    if let Some(n) = &results.noise_gamma {
+        noise_gamma::section(&mut s, n, b, findings);
     }
     if let Some(c) = &results.comparison {
         comparison::section(&mut s, c, b);

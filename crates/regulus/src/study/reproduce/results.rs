@@ -4,6 +4,7 @@
 use super::comparison::{self, SeedRuns};
 use super::dp_vs_dqn::{self, DpSeeds};
 use super::finding::Finding;
+use super::noise_gamma;
 use super::plan::{Budget, Study};
 use super::policy_gradients::{self, PolicyGradients};
 use super::roa::{self, RegionOfAttraction, FAR_DEG, NEAR_DEG};
@@ -31,6 +32,8 @@ pub struct Results {
     pub swingup: Option<Vec<SwingUps>>,
     /// DP against DQN.
     pub dp: Option<DpSeeds>,
+    /// The slides' noise and γ sweep.
+    pub noise_gamma: Option<crate::study::noise_gamma::NoiseGamma>,
     /// The comparison over seeds.
     pub comparison: Option<Vec<SeedRuns>>,
     /// The policy-gradient study.
@@ -49,6 +52,7 @@ impl Results {
             (Study::Stability, self.stability.is_some()),
             (Study::Swingup, self.swingup.is_some()),
             (Study::DpVsDqn, self.dp.is_some()),
+            (Study::NoiseGamma, self.noise_gamma.is_some()),
             (Study::Comparison, self.comparison.is_some()),
             (Study::PolicyGradients, self.pg.is_some()),
             (Study::SensorNoise, self.sensor.is_some()),
@@ -64,6 +68,7 @@ impl Results {
         t.extend(self.stability.as_deref().map(stability::tables).unwrap_or_default());
         t.extend(self.swingup.as_deref().map(swingup::tables).unwrap_or_default());
         t.extend(self.dp.as_ref().map(dp_vs_dqn::tables).unwrap_or_default());
+        t.extend(self.noise_gamma.as_ref().map(noise_gamma::tables).unwrap_or_default());
         t.extend(self.comparison.as_deref().map(comparison::tables).unwrap_or_default());
         t.extend(self.pg.as_ref().map(policy_gradients::tables).unwrap_or_default());
         t.extend(self.sensor.as_deref().map(sensor_noise::tables).unwrap_or_default());
@@ -93,6 +98,7 @@ impl Results {
         f.extend(self.stability.as_deref().map(|s| stability::findings(s, b)).unwrap_or_default());
         f.extend(self.swingup.as_deref().map(|s| swingup::findings(s, b)).unwrap_or_default());
         f.extend(self.dp.as_ref().map(dp_vs_dqn::findings).unwrap_or_default());
+        f.extend(self.noise_gamma.as_ref().map(noise_gamma::findings).unwrap_or_default());
         f.extend(self.pg.as_ref().map(policy_gradients::findings).unwrap_or_default());
         f.extend(self.sensor.as_deref().map(sensor_noise::findings).unwrap_or_default());
         f.extend(self.safety.as_deref().map(safety::findings).unwrap_or_default());
@@ -168,6 +174,7 @@ impl Results {
             "roa": roa,
             "swingup": swingup,
             "dp_vs_dqn": dp,
+            "noise_gamma": self.noise_gamma.as_ref().map(|n| &n.rows),
             "comparison": comparison,
             "policy_gradients": pg,
             "sensor_noise": self.sensor,
