@@ -40,7 +40,8 @@ enum Command {
     Solve(solve::SolveArgs),
     /// Reproduce every experiment of the thesis and the survey's comparison, with REPORT.md.
     Reproduce(reproduce::ReproduceArgs),
-    /// Run one of the seed documents' studies (dp-vs-dqn) and write its data and plots.
+    /// Run one of the seed documents' studies (dp-vs-dqn, gridworld-noise-gamma) and write its
+    /// data and plots.
     Study(study::StudyArgs),
     /// Train an agent (a new run, or --resume one) and write its run directory.
     Train(train::TrainArgs),

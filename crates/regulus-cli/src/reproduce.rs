@@ -31,8 +31,8 @@ pub struct ReproduceArgs {
     /// The first seed: the runs of every study use SEED, SEED+1, … [default: 0].
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, comparison, pg,
-    /// sensor-noise, safety); with --resume into one directory, the studies add up to the whole report
+    /// Run only these studies (comma-separated: roa, stability, swingup, dp-vs-dqn, noise-gamma,
+    /// comparison, pg, sensor-noise, safety); with --resume into one directory, the studies add up to the whole report
     /// [default: all].
     #[arg(long, value_name = "STUDY[,STUDY]")]
     only: Option<String>,

@@ -25,6 +25,7 @@ pub mod memory;
 pub mod nn;
 pub mod plant;
 pub mod policy;
+pub mod pomdp;
 pub mod replay;
 pub mod simulate;
 pub mod study;

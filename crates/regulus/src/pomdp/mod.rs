@@ -1,0 +1,46 @@
+//! Finite POMDPs (the slides' POMDP part): the model with its checks, Cassandra's `.POMDP`
+//! format, the exact belief update, and the solvers that act on beliefs.
+//!
+//! A belief b is a distribution over the states. After action a and observation o,
+//! b′(s′) ∝ O(o|s′,a) Σ_s T(s′|s,a) b(s) (Åström): [`belief::update`].
+
+pub mod alpha;
+pub mod belief;
+pub mod cassandra;
+pub mod model;
+pub mod point_based;
+pub mod qmdp;
+
+pub use model::Pomdp;
+
+/// The classic tiger problem in Cassandra's format ([`cassandra::parse`] reads it).
+pub const TIGER: &str = include_str!("../../../../configs/pomdp/tiger.POMDP");
+
+/// Why a POMDP could not be read, built or used.
+#[derive(Debug, thiserror::Error)]
+pub enum PomdpError {
+    /// A `.POMDP` file is malformed.
+    #[error("line {line}: {message}")]
+    Parse {
+        /// The line (from 1).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The model is inconsistent.
+    #[error("invalid POMDP: {0}")]
+    Invalid(String),
+    /// An observation that the belief gives probability 0 after the action.
+    #[error("observation {observation} has probability 0 after action {action} from this belief: it cannot happen, so the belief cannot be updated by it")]
+    ImpossibleObservation {
+        /// The action.
+        action: String,
+        /// The observation.
+        observation: String,
+    },
+}
+
+/// The tiger problem, parsed.
+pub fn tiger() -> Pomdp {
+    cassandra::parse(TIGER).expect("the shipped tiger file is well formed")
+}
