@@ -258,30 +258,28 @@ pub fn for_each_mut<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) 
     let threads = threads();
     let team = if threads > 1 && items.len() > 1 { team(threads) } else { None };
     if let Some(team) = team {
-        let slots: Vec<Mutex<Option<&mut T>>> = items.iter_mut().map(|t| Mutex::new(Some(t))).collect();
+        let (base, len) = (Items(items.as_mut_ptr()), items.len());
         let ran = team.run(&|piece| {
+            let base = &base;
             // The products of a piece run whole: the team is this call's.
             with_threads(1, || {
-                for (i, slot) in slots.iter().enumerate().skip(piece).step_by(threads) {
-                    let item = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
-                    if let Some(item) = item {
-                        f(i, item);
-                    }
+                for i in (piece..len).step_by(threads) {
+                    // SAFETY: i < len, and each index belongs to exactly one piece (i mod N),
+                    // so no item is borrowed twice; `run` returns after every piece.
+                    f(i, unsafe { &mut *base.0.add(i) });
                 }
             })
         });
         if ran {
             return;
         }
-        // Another caller had the team: nothing was taken, so run them here.
-        for (i, slot) in slots.into_iter().enumerate() {
-            if let Some(item) = slot.into_inner().unwrap_or_else(|e| e.into_inner()) {
-                f(i, item);
-            }
-        }
-        return;
     }
     for (i, item) in items.iter_mut().enumerate() {
         f(i, item);
     }
 }
+
+/// The items of [`for_each_mut`] as a pointer its pieces share; each takes its own indices.
+struct Items<T>(*mut T);
+// SAFETY: the pieces touch disjoint items, each of which may move to another thread (T: Send).
+unsafe impl<T: Send> Sync for Items<T> {}
