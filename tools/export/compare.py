@@ -30,7 +30,7 @@ def main():
     low, high, scale, offset = (np.asarray(info[k]) for k in ("action_low", "action_high", "action_scale", "action_offset"))
     rng = np.random.default_rng(11)
     worst = 0.0
-    for mode, width, predict in (("obs", args.obs_dim, policy.predict), ("state", args.state_dim, policy.predict_state)):
+    for mode, width, predict in (("obs", args.obs_dim, lambda x: policy.predict(x)[0]), ("state", args.state_dim, policy.predict_state)):
         inputs = rng.uniform(-2.0 if mode == "obs" else -4.0, 2.0 if mode == "obs" else 4.0,
                              size=(1000, width)).astype(np.float32)
         result = subprocess.run(command + [mode], input=inputs.tobytes(), capture_output=True, check=True)
