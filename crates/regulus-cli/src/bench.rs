@@ -54,9 +54,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         (Some(ghz), Some(per)) => format!(", clock {ghz:.2} GHz, {per:.2} vector FMAs per cycle"),
         _ => String::new(),
     };
+    let isa = regulus::nn::isa();
     let peak_line = format!(
-        "FP32 peak {:.1} GFLOP/s ({}, {} lanes, {} independent chains{clock})",
-        peak.gflops, peak.isa, peak.lanes, peak.chains
+        "FP32 peak {:.1} GFLOP/s ({}, {} lanes, {} independent chains{clock}); products on {isa}{}",
+        peak.gflops,
+        peak.isa,
+        peak.lanes,
+        peak.chains,
+        if isa == regulus::nn::Isa::widest() { "" } else { " (narrowed by REGULUS_ISA)" }
     );
     if !args.json {
         println!("machine: {}\n{peak_line}\n", machine.describe());
@@ -115,7 +120,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
     }
     if args.json {
-        let out = json!({ "machine": machine, "peak": peak, "quick": args.quick, "kernels": kernels, "workloads": results });
+        let out = json!({ "machine": machine, "peak": peak, "products_isa": isa.name(), "quick": args.quick, "kernels": kernels, "workloads": results });
         println!("{}", serde_json::to_string_pretty(&out)?);
     }
     Ok(())

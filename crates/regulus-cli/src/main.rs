@@ -91,7 +91,8 @@ fn main() {
     if matches!(cli.command, Command::Train(_) | Command::Reproduce(_)) {
         stop_training_on_signals();
     }
-    let result = match &cli.command {
+    // A bad REGULUS_ISA is named before any work, not silently replaced by the widest.
+    let result = regulus::nn::isa_from_env().map_err(anyhow::Error::msg).and_then(|_| match &cli.command {
         Command::Envs(args) => envs::run(args),
         Command::Lqr(args) => lqr::run(args),
         Command::Lqe(args) => lqe::run(args),
@@ -105,7 +106,7 @@ fn main() {
         Command::Compare(args) => compare::run(args),
         Command::Export(args) => export::run(args),
         Command::Bench(args) => bench::run(args),
-    };
+    });
     if regulus::train::interrupt::stop_requested() {
         // The command has said where it stopped and how to continue.
         if let Err(err) = result {

@@ -7,11 +7,13 @@
 //! RL for control trains small networks, where per-call overhead decides the speed, so the
 //! engine keeps every parameter of a network in one flat `Vec<f32>` and allocates nothing in
 //! forward or backward once its [`Cache`] is sized. Batched matrix products go to the
-//! engine's own register-blocked kernel with 256-bit FMA, chosen at run time (plain loops on
-//! processors without AVX2 + FMA, so one binary runs everywhere), which packs nothing and
-//! fuses bias, ReLU and the activation derivative into its stores; a single row, as when
-//! acting, goes to row loops. No threads are started: the same seed gives the same bits on
-//! the same machine.
+//! engine's own register-blocked kernels on the widest vectors the processor has, chosen at
+//! run time ([`isa()`]: AVX-512, AVX2 + FMA, or plain loops, so one binary runs everywhere),
+//! which fuse bias, ReLU and the activation derivative into their stores; a single row, as
+//! when acting, goes to row loops. Every path computes each element with the same fused
+//! multiply-adds in the same order, and a run's products split over [`parallel`]'s threads
+//! only by whole elements, so the same seed gives the same bits on any of them and at any
+//! thread count.
 //!
 //! ```
 //! use rand::SeedableRng;
@@ -49,6 +51,7 @@ mod error;
 pub mod flops;
 mod heads;
 mod init;
+mod isa;
 mod loss;
 pub(crate) mod matmul;
 mod mlp;
@@ -71,6 +74,7 @@ pub use heads::{
     dueling_backward, dueling_forward, TanhGaussian, LOG_STD_MAX, LOG_STD_MIN,
 };
 pub use init::orthogonal_init;
+pub use isa::{isa, isa_from_env, parse_isa, Isa, ISA_VAR};
 pub use loss::{huber, mse};
 pub use mlp::{Activation, Cache, LayerInfo, Mlp, MlpSpec};
 pub use rmsprop::{Rmsprop, RmspropConfig};

@@ -1,0 +1,159 @@
+//! [`super::gemm`]'s register blocks with 512-bit vectors: 8 rows × 32 columns (16
+//! accumulators, two B vectors and a broadcast, of 32 registers), then the last 1–31
+//! columns in one block with masked loads and stores, which AVX-512 does at full speed.
+//!
+//! Each element of C is the 256-bit kernel's chain: its init, then one fused multiply-add
+//! per p in order, then the same epilogue operations, so both give the same bits. The
+//! one-column products and the packing of B are the 256-bit module's.
+
+use std::arch::x86_64::*;
+
+use super::fma::Shape;
+use super::{Activation, Epilogue, Init};
+
+/// Rows of a register block.
+const MR: usize = 8;
+
+/// Columns `j0..j0 + width` of C from columns `bj0..` of B, every row: 32 columns at a time,
+/// then the rest (1–31) masked.
+///
+/// # Safety
+/// AVX-512F must be present, and the shape's pointers valid for these rows and columns.
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn panels_at(s: &Shape<'_>, m: usize, bj0: usize, j0: usize, width: usize) {
+    let mut done = 0;
+    while done + 32 <= width {
+        rows::<2, false>(s, m, bj0 + done, j0 + done, 32);
+        done += 32;
+    }
+    match width - done {
+        0 => {}
+        16 => rows::<1, false>(s, m, bj0 + done, j0 + done, 16),
+        rest if rest < 16 => rows::<1, true>(s, m, bj0 + done, j0 + done, rest),
+        rest => rows::<2, true>(s, m, bj0 + done, j0 + done, rest),
+    }
+}
+
+/// Every row of one column group, in blocks of [`MR`] rows, then the last 1–7.
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn rows<const NV: usize, const MASKED: bool>(
+    s: &Shape<'_>,
+    m: usize,
+    bj0: usize,
+    j0: usize,
+    valid: usize,
+) {
+    let masks: [__mmask16; NV] = std::array::from_fn(|v| lanes(valid.saturating_sub(16 * v)));
+    let mut i0 = 0;
+    while i0 + MR <= m {
+        block::<MR, NV, MASKED>(s, i0, bj0, j0, masks);
+        i0 += MR;
+    }
+    match m - i0 {
+        1 => block::<1, NV, MASKED>(s, i0, bj0, j0, masks),
+        2 => block::<2, NV, MASKED>(s, i0, bj0, j0, masks),
+        3 => block::<3, NV, MASKED>(s, i0, bj0, j0, masks),
+        4 => block::<4, NV, MASKED>(s, i0, bj0, j0, masks),
+        5 => block::<5, NV, MASKED>(s, i0, bj0, j0, masks),
+        6 => block::<6, NV, MASKED>(s, i0, bj0, j0, masks),
+        7 => block::<7, NV, MASKED>(s, i0, bj0, j0, masks),
+        _ => {}
+    }
+}
+
+/// The first `valid` of 16 lanes.
+fn lanes(valid: usize) -> __mmask16 {
+    if valid >= 16 {
+        u16::MAX
+    } else {
+        (1u16 << valid) - 1
+    }
+}
+
+/// 16 floats at `p`, only the lanes in `mask` when `MASKED` (the others zero, not read).
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn load<const MASKED: bool>(p: *const f32, mask: __mmask16) -> __m512 {
+    if MASKED {
+        _mm512_maskz_loadu_ps(mask, p)
+    } else {
+        _mm512_loadu_ps(p)
+    }
+}
+
+/// One register block: rows `i0..i0 + R`, `NV` vectors of columns from `j0` of C (from `bj0`
+/// of B).
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn block<const R: usize, const NV: usize, const MASKED: bool>(
+    s: &Shape<'_>,
+    i0: usize,
+    bj0: usize,
+    j0: usize,
+    masks: [__mmask16; NV],
+) {
+    let mut acc = [[_mm512_setzero_ps(); NV]; R];
+    match s.init {
+        Init::Zero => {}
+        Init::Acc => {
+            for (r, row) in acc.iter_mut().enumerate() {
+                for (v, x) in row.iter_mut().enumerate() {
+                    *x = load::<MASKED>(s.c.add((i0 + r) * s.ldc + j0 + 16 * v), masks[v]);
+                }
+            }
+        }
+        Init::Bias(bias) => {
+            for v in 0..NV {
+                let bv = load::<MASKED>(bias.as_ptr().add(j0 + 16 * v), masks[v]);
+                for row in acc.iter_mut() {
+                    row[v] = bv;
+                }
+            }
+        }
+    }
+    // Advanced with wrapping_add: after the last p they point past the operands.
+    let mut ap = s.a.add(i0 * s.rsa);
+    let mut bp = s.b.add(bj0);
+    for _ in 0..s.k {
+        let mut bv = [_mm512_setzero_ps(); NV];
+        for (v, x) in bv.iter_mut().enumerate() {
+            *x = load::<MASKED>(bp.add(16 * v), masks[v]);
+        }
+        for (r, row) in acc.iter_mut().enumerate() {
+            let av = _mm512_set1_ps(*ap.add(r * s.rsa));
+            for (x, &bvv) in row.iter_mut().zip(&bv) {
+                *x = _mm512_fmadd_ps(av, bvv, *x);
+            }
+        }
+        ap = ap.wrapping_add(s.csa);
+        bp = bp.wrapping_add(s.ldb);
+    }
+    for (r, row) in acc.iter().enumerate() {
+        for (v, &x) in row.iter().enumerate() {
+            let at = (i0 + r) * s.ldc + j0 + 16 * v;
+            let y = match s.epilogue {
+                Epilogue::None => x,
+                Epilogue::Relu => _mm512_max_ps(x, _mm512_setzero_ps()),
+                Epilogue::Grad(act, a) => grad(act, load::<MASKED>(a.as_ptr().add(at), masks[v]), x),
+            };
+            if MASKED {
+                _mm512_mask_storeu_ps(s.c.add(at), masks[v], y);
+            } else {
+                _mm512_storeu_ps(s.c.add(at), y);
+            }
+        }
+    }
+}
+
+/// `d ⊙ f'(z)` from the activation's output `a`, in the scalar code's operations (a ReLU's
+/// zeros are +0, as the 256-bit kernel's mask gives).
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn grad(act: Activation, a: __m512, d: __m512) -> __m512 {
+    match act {
+        Activation::Relu => _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(a, _mm512_setzero_ps()), d),
+        Activation::Tanh => _mm512_mul_ps(d, _mm512_sub_ps(_mm512_set1_ps(1.0), _mm512_mul_ps(a, a))),
+        Activation::Identity => d,
+    }
+}
