@@ -189,9 +189,14 @@ pub struct EvalArgs {
     /// The run directory.
     #[arg(long)]
     run: PathBuf,
-    /// Deterministic episodes.
+    /// Episodes.
     #[arg(long, default_value_t = 10)]
     episodes: usize,
+    /// Sample every action from the policy's distribution (SB3's `deterministic=False`:
+    /// SAC's and PPO's Gaussians, DQN's ε-greedy with its final ε) instead of acting
+    /// deterministically; TD3, DDPG and the LQR act the same either way.
+    #[arg(long)]
+    stochastic: bool,
     /// Seed of the first episode's reset (episode k uses seed + k).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -206,16 +211,17 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let e = regulus::train::evaluation::evaluate_run(&args.run, args.episodes, args.seed)?;
+    let e = regulus::train::evaluation::evaluate_run(&args.run, args.episodes, args.seed, !args.stochastic)?;
     if args.json {
         println!("{}", serde_json::to_string(&e)?);
     } else {
         let success =
             e.success_rate.map(|r| format!(", goal reached in {:.0} %", 100.0 * r)).unwrap_or_default();
         println!(
-            "{} on {}: mean return {:.2} ± {:.2} over {} episodes of {:.1} steps on average{success}",
+            "{} on {}{}: mean return {:.2} ± {:.2} over {} episodes of {:.1} steps on average{success}",
             e.agent,
             e.env,
+            if e.deterministic { "" } else { ", sampling its actions" },
             e.mean_return,
             e.std_return,
             e.returns.len(),

@@ -21,16 +21,21 @@ pub(crate) struct Policy {
     /// For a policy that reads the plant state (the hybrid): how to recover it from an
     /// observation.
     state_of: Option<regulus::export::Controller>,
+    /// The draws of sampled actions (`deterministic=False`).
+    rng: rand_pcg::Pcg64Mcg,
 }
 
 #[pymethods]
 impl Policy {
-    /// The deterministic actions for a batch of observations (n × obs_dim, float64): an
-    /// n × act_dim array in the env's action units (discrete actions: one column of indices).
+    /// The actions for a batch of observations (n × obs_dim, float64), deterministic or
+    /// sampled: an n × act_dim array in the env's action units (discrete actions: one column
+    /// of indices).
+    #[pyo3(signature = (obs, deterministic = true))]
     fn predict_batch<'py>(
         &mut self,
         py: Python<'py>,
         obs: PyReadonlyArray2<'py, f64>,
+        deterministic: bool,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let obs = obs.as_array();
         let (rows, width) = obs.dim();
@@ -39,7 +44,7 @@ impl Policy {
         for (r, o) in obs.outer_iter().enumerate() {
             row.clear();
             row.extend(o.iter().copied());
-            self.act(&row)
+            self.act(&row, deterministic)
                 .map_err(|e| value_error(if rows > 1 { format!("row {r}: {e}") } else { e.to_string() }))?;
             out.extend_from_slice(&self.action);
         }
@@ -75,10 +80,23 @@ impl Policy {
         crate::envs::space_tuple(py, &self.space)
     }
 
-    /// `episodes` deterministic episodes on the policy's env (or on `env_id` with the default
-    /// settings), as `regulus eval --json` scores a run: its JSON text.
-    #[pyo3(signature = (episodes = 10, seed = 0, env_id = None))]
-    fn evaluate(&mut self, episodes: usize, seed: u64, env_id: Option<&str>) -> PyResult<String> {
+    /// Reseeds the draws of sampled actions, and starts the policy afresh (gSDE draws a new
+    /// exploration matrix at its next sampled action).
+    fn set_random_seed(&mut self, seed: u64) {
+        self.rng = regulus::policy::sampling_rng(seed);
+        self.policy.reset(Some(seed));
+    }
+
+    /// `episodes` episodes on the policy's env (or on `env_id` with the default settings),
+    /// deterministic or sampled, as `regulus eval --json` scores a run: its JSON text.
+    #[pyo3(signature = (episodes = 10, seed = 0, env_id = None, deterministic = true))]
+    fn evaluate(
+        &mut self,
+        episodes: usize,
+        seed: u64,
+        env_id: Option<&str>,
+        deterministic: bool,
+    ) -> PyResult<String> {
         let mut other = match env_id {
             Some(id) if id != self.env_id => {
                 Some(regulus::env::make_with_config(id, "").map_err(value_error)?)
@@ -90,7 +108,7 @@ impl Policy {
             Some(e) => e.as_mut(),
             None => self.env.as_mut(),
         };
-        let e = Evaluation::run(&id, &self.agent, env, self.policy.as_mut(), episodes, seed)
+        let e = Evaluation::run(&id, &self.agent, env, self.policy.as_mut(), episodes, seed, deterministic)
             .map_err(value_error)?;
         // The policy's own env is left at a fresh reset, as `predict_state` expects it.
         self.env.reset(Some(0), &ResetOptions::default()).map_err(value_error)?;
@@ -111,8 +129,8 @@ impl Policy {
 }
 
 impl Policy {
-    /// The action for one observation into `self.action`.
-    fn act(&mut self, obs: &[f64]) -> Result<(), String> {
+    /// The action for one observation into `self.action`, sampled unless `deterministic`.
+    fn act(&mut self, obs: &[f64], deterministic: bool) -> Result<(), String> {
         if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
             return Err(format!(
                 "observation element {i} is {}: a policy acts on finite numbers only",
@@ -126,7 +144,9 @@ impl Policy {
             }
             None => Vec::new(),
         };
-        self.policy.act(obs, &state, &mut self.action).map_err(|e| e.to_string())
+        let rng = (!deterministic).then_some(&mut self.rng);
+        regulus::policy::act_maybe_sampled(self.policy.as_mut(), obs, &state, &mut self.action, rng)
+            .map_err(|e| e.to_string())
     }
 }
 
@@ -154,13 +174,28 @@ pub(crate) fn load(run_dir: &str, hybrid: bool, discrete: bool) -> PyResult<Poli
     }
     let space = env.action_space().clone();
     env.reset(Some(0), &ResetOptions::default()).map_err(value_error)?;
-    Ok(Policy { action: vec![0.0; space.dim()], policy, space, env_id: run.config.env, agent, env, state_of })
+    Ok(Policy {
+        action: vec![0.0; space.dim()],
+        policy,
+        space,
+        env_id: run.config.env,
+        agent,
+        env,
+        state_of,
+        rng: regulus::policy::sampling_rng(0),
+    })
 }
 
-/// `regulus eval --json RUN_DIR --episodes N --seed S`: its JSON text.
+/// `regulus eval --json RUN_DIR --episodes N --seed S [--stochastic]`: its JSON text.
 #[pyfunction]
-#[pyo3(signature = (run_dir, episodes = 10, seed = 0))]
-pub(crate) fn evaluate_run(run_dir: &str, episodes: usize, seed: u64) -> PyResult<String> {
-    let e = evaluate_dir(std::path::Path::new(run_dir), episodes, seed).map_err(value_error)?;
+#[pyo3(signature = (run_dir, episodes = 10, seed = 0, deterministic = true))]
+pub(crate) fn evaluate_run(
+    run_dir: &str,
+    episodes: usize,
+    seed: u64,
+    deterministic: bool,
+) -> PyResult<String> {
+    let e =
+        evaluate_dir(std::path::Path::new(run_dir), episodes, seed, deterministic).map_err(value_error)?;
     serde_json::to_string(&e).map_err(value_error)
 }

@@ -10,6 +10,7 @@ import pathlib
 import shutil
 import subprocess
 import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -42,6 +43,11 @@ def runs(tmp_path_factory):
     return {
         "dqn": regulus.train("CartPole-v1", "dqn", base / "dqn", steps=600, set=quick, eval_episodes=0)["run_dir"],
         "td3": regulus.train("Pendulum-v1", "td3", base / "td3", steps=600, set=quick, eval_episodes=0)["run_dir"],
+        "sac": regulus.train("Pendulum-v1", "sac", base / "sac", steps=600, set=quick, eval_episodes=0)["run_dir"],
+        "ppo": regulus.train("Pendulum-v1", "ppo", base / "ppo", steps=4096, set={"loop.eval_every": 0},
+                             eval_episodes=0)["run_dir"],
+        "a2c": regulus.train("Pendulum-v1", "a2c", base / "a2c", steps=640, set={"loop.eval_every": 0},
+                             eval_episodes=0)["run_dir"],
     }
 
 
@@ -90,12 +96,45 @@ def test_predict_gives_gymnasium_spaces_and_explains_bad_input(runs):
         policy.predict(np.zeros((2, 4)))
     with pytest.raises(ValueError, match="row 1, element 2 is nan"):
         policy.predict([[0.0, 0.0, 0.0], [0.0, 0.0, np.nan]])
-    with pytest.raises(ValueError, match="deterministic"):
-        policy.predict([1.0, 0.0, 0.0], deterministic=False)
     discrete = regulus.load(runs["dqn"])
     assert discrete.action_space == spaces.Discrete(2)
     action, _ = discrete.predict(np.zeros(4))
     assert action.shape == () and action.dtype == np.int64
+
+
+def test_sampled_actions_come_from_the_policys_distribution(runs):
+    obs = np.tile([0.3, -0.8, 0.5], (4000, 1))
+    for name in ("sac", "ppo"):
+        policy = regulus.load(runs[name])
+        mean_action, _ = policy.predict(obs[0])
+        draws, _ = policy.predict(obs, deterministic=False)
+        low, high = policy.action_space.low[0], policy.action_space.high[0]
+        assert draws.std() > 0.01 and low <= draws.min() and draws.max() <= high, name
+        # tanh (SAC) and clipping (PPO) keep the median: that of the draws is the mean action's.
+        assert abs(np.median(draws) - mean_action[0]) < 0.05 * (high - low), name
+        policy.set_random_seed(3)
+        again = policy.predict(obs[:50], deterministic=False)[0]
+        policy.set_random_seed(3)
+        assert np.array_equal(policy.predict(obs[:50], deterministic=False)[0], again), name
+    # gSDE (A2C's preset): one exploration matrix per seed, so one action per observation.
+    a2c = regulus.load(runs["a2c"])
+    draws = []
+    for seed in (1, 2):
+        a2c.set_random_seed(seed)
+        draws.append(a2c.predict(obs[:5], deterministic=False)[0])
+        assert np.all(draws[-1] == draws[-1][0])
+    assert draws[0][0] != draws[1][0] and draws[0][0] != a2c.predict(obs[0])[0]
+    # TD3 has no distribution: sampled is deterministic, as SB3's predict.
+    td3 = regulus.load(runs["td3"])
+    assert np.array_equal(td3.predict(obs[:20], deterministic=False)[0], td3.predict(obs[:20])[0])
+    # DQN explores with its final ε: a uniform action (the other one of two half the time).
+    dqn = regulus.load(runs["dqn"])
+    with open(pathlib.Path(runs["dqn"]) / "config.toml", "rb") as f:
+        eps = tomllib.load(f)["dqn"]["exploration_final_eps"]
+    states = np.zeros((20000, 4))
+    greedy = dqn.predict(states)[0]
+    other = np.mean(dqn.predict(states, deterministic=False)[0] != greedy)
+    assert abs(other - eps / 2) < 0.25 * eps, (other, eps)
 
 
 def test_evaluate_equals_the_cli_eval_json(runs):
@@ -103,6 +142,11 @@ def test_evaluate_equals_the_cli_eval_json(runs):
         cli = json.loads(_run_cli("eval", "--run", run, "--episodes", "3", "--seed", "5", "--json"))
         assert regulus.evaluate(run, episodes=3, seed=5) == cli
         assert regulus.evaluate(regulus.load(run), episodes=3, seed=5) == cli
+        sampled = json.loads(_run_cli("eval", "--run", run, "--episodes", "3", "--seed", "5", "--json",
+                                      "--stochastic"))
+        assert sampled["deterministic"] is False
+        assert regulus.evaluate(run, episodes=3, seed=5, deterministic=False) == sampled
+        assert regulus.evaluate(regulus.load(run), episodes=3, seed=5, deterministic=False) == sampled
     with pytest.raises(ValueError, match="episodes must be at least 1"):
         regulus.evaluate(runs["dqn"], episodes=0)
 

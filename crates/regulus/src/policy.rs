@@ -18,6 +18,20 @@ pub trait Policy: Send {
     fn name(&self) -> String;
     /// Writes the action for observation `obs` and raw plant state `state` into `action`.
     fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError>;
+    /// Writes an action drawn from the policy's own distribution, as Stable-Baselines3's
+    /// `predict(deterministic=False)`: SAC's squashed Gaussian, PPO's and A2C's Gaussian
+    /// (clipped to the box), categorical or gSDE actions, DQN's ε-greedy choice with its
+    /// final ε. The default is [`Policy::act`]: a policy with no distribution (LQR, the
+    /// actors of TD3 and DDPG, whose noise is for training only, as in SB3) acts as always.
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        state: &[f64],
+        action: &mut [f64],
+        _rng: &mut Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        self.act(obs, state, action)
+    }
     /// Called at the start of every episode (for policies with internal state or noise).
     fn reset(&mut self, _seed: Option<u64>) {}
     /// The policy as a network description for `regulus export`, where it is one (the
@@ -42,15 +56,52 @@ impl NormalizedPolicy {
     }
 }
 
+impl NormalizedPolicy {
+    /// The inner policy's action for the normalized `obs`, sampled when `rng` is given.
+    fn normalized(
+        &mut self,
+        obs: &[f64],
+        state: &[f64],
+        action: &mut [f64],
+        rng: Option<&mut Pcg64Mcg>,
+    ) -> Result<(), EnvError> {
+        check_observation(self.stats.mean().len(), obs)?;
+        self.buffer.clear();
+        self.buffer.extend(obs.iter().enumerate().map(|(i, &o)| self.stats.normalize_value(i, o) as f64));
+        act_maybe_sampled(self.inner.as_mut(), &self.buffer, state, action, rng)
+    }
+}
+
+/// `policy`'s action ([`Policy::act`]), or one drawn from it when `rng` is given
+/// ([`Policy::act_sampled`]): for policies that wrap others.
+pub fn act_maybe_sampled(
+    policy: &mut dyn Policy,
+    obs: &[f64],
+    state: &[f64],
+    action: &mut [f64],
+    rng: Option<&mut Pcg64Mcg>,
+) -> Result<(), EnvError> {
+    match rng {
+        Some(rng) => policy.act_sampled(obs, state, action, rng),
+        None => policy.act(obs, state, action),
+    }
+}
+
 impl Policy for NormalizedPolicy {
     fn name(&self) -> String {
         self.inner.name()
     }
     fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        check_observation(self.stats.mean().len(), obs)?;
-        self.buffer.clear();
-        self.buffer.extend(obs.iter().enumerate().map(|(i, &o)| self.stats.normalize_value(i, o) as f64));
-        self.inner.act(&self.buffer, state, action)
+        self.normalized(obs, state, action, None)
+    }
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        state: &[f64],
+        action: &mut [f64],
+        rng: &mut Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        self.normalized(obs, state, action, Some(rng))
     }
     fn reset(&mut self, seed: Option<u64>) {
         self.inner.reset(seed);
@@ -62,6 +113,39 @@ impl Policy for NormalizedPolicy {
         }
         net.obs_norm = Some(crate::export::ObsNorm::from_stats(&self.stats));
         Some(net)
+    }
+}
+
+/// A policy that acts by sampling ([`Policy::act_sampled`]), its draws seeded afresh by
+/// every episode's seed, so an episode's actions depend on its seed alone.
+pub struct Sampled<'p> {
+    inner: &'p mut dyn Policy,
+    rng: Pcg64Mcg,
+}
+
+impl<'p> Sampled<'p> {
+    /// `inner`, sampling; before the first reset its draws come from seed 0.
+    pub fn new(inner: &'p mut dyn Policy) -> Self {
+        Self { inner, rng: sampling_rng(0) }
+    }
+}
+
+/// The generator of a policy's sampled actions for `seed` (an episode's, or one a user
+/// sets): the seed mixed with a constant, so the draws are not the env's from the same seed.
+pub fn sampling_rng(seed: u64) -> Pcg64Mcg {
+    Pcg64Mcg::seed_from_u64(seed ^ 0x5eed_ac75)
+}
+
+impl Policy for Sampled<'_> {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
+        self.inner.act_sampled(obs, state, action, &mut self.rng)
+    }
+    fn reset(&mut self, seed: Option<u64>) {
+        self.inner.reset(seed);
+        self.rng = sampling_rng(seed.unwrap_or(0));
     }
 }
 

@@ -48,8 +48,12 @@ class Policy:
         state, episode_start : None
             For SB3's signature; regulus's policies keep no recurrent state.
         deterministic : bool
-            Only ``True``: a loaded policy is the agent's deterministic one (the mean action,
-            the greedy action).
+            ``True``: the agent's deterministic action (the mean, the greedy action).
+            ``False``: one drawn from its distribution, as SB3 does — SAC's squashed
+            Gaussian, PPO's and A2C's Gaussian (clipped to the box; gSDE's state-dependent
+            one) or categorical, DQN's ε-greedy with its final ε; TD3, DDPG and the LQR act
+            the same either way. The draws come from the policy's own generator
+            (:meth:`set_random_seed`).
 
         Returns
         -------
@@ -64,9 +68,6 @@ class Policy:
             For a wrongly shaped observation (the message gives the expected shape), or one
             that holds NaN or infinity.
         """
-        if not deterministic:
-            raise ValueError("regulus policies act deterministically (the mean or the greedy action); "
-                             "pass deterministic=True")
         if state is not None:
             raise ValueError("regulus policies keep no recurrent state; pass state=None")
         obs = np.asarray(observation, dtype=np.float64)
@@ -81,12 +82,20 @@ class Policy:
             row, col = (int(i) for i in np.argwhere(bad)[0])
             where = f"element {col}" if single else f"row {row}, element {col}"
             raise ValueError(f"observation {where} is {batch[row, col]}: a policy acts on finite numbers only")
-        actions = self._core.predict_batch(np.ascontiguousarray(batch))
+        actions = self._core.predict_batch(np.ascontiguousarray(batch), bool(deterministic))
         if isinstance(self.action_space, spaces.Discrete):
             out = actions[:, 0].astype(np.int64)
             return (np.asarray(out[0]) if single else out), None
         out = actions.astype(self.action_space.dtype)
         return (out[0] if single else out.reshape((-1,) + tuple(self.action_space.shape))), None
+
+    def set_random_seed(self, seed: int) -> None:
+        """Reseeds the draws of ``predict(..., deterministic=False)`` (seed 0 at load). A gSDE
+        policy draws its exploration matrix afresh from it; until the next reseed, it keeps
+        that matrix, as SB3's keeps it until ``reset_noise``."""
+        if not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        self._core.set_random_seed(int(seed))
 
     def predict_state(self, state: Sequence[float]) -> Union[int, np.ndarray]:
         """The deterministic action for a raw plant state (observed through the env's own
@@ -130,23 +139,23 @@ def evaluate(run_or_policy: Union[str, os.PathLike, Policy], env_id: Optional[st
     seed : int
         The first episode's reset seed.
     deterministic : bool
-        Only ``True`` (see :meth:`Policy.predict`).
+        ``False`` samples every action from the policy (see :meth:`Policy.predict`), each
+        episode's draws seeded by its reset seed; ``regulus eval --stochastic``.
 
     Returns
     -------
     dict
         ``env``, ``agent``, ``mean_return``, ``std_return``, ``returns``, ``lengths``,
-        ``mean_length``, and ``success_rate`` on tasks with a goal.
+        ``mean_length``, ``deterministic``, and ``success_rate`` on tasks with a goal.
     """
-    if not deterministic:
-        raise ValueError("regulus evaluates the deterministic policy; pass deterministic=True")
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
+    deterministic = bool(deterministic)
     if isinstance(run_or_policy, Policy):
-        return json.loads(run_or_policy._core.evaluate(episodes, seed, env_id))
+        return json.loads(run_or_policy._core.evaluate(episodes, seed, env_id, deterministic))
     if env_id is not None:
-        return evaluate(load(run_or_policy), env_id, episodes, seed)
-    return json.loads(_core.evaluate_run(os.fspath(run_or_policy), episodes, seed))
+        return evaluate(load(run_or_policy), env_id, episodes, seed, deterministic)
+    return json.loads(_core.evaluate_run(os.fspath(run_or_policy), episodes, seed, deterministic))
 
 
 def simulate(env_id: str, policy: Union[str, os.PathLike] = "random", steps: Optional[int] = None, seed: int = 0,

@@ -282,7 +282,10 @@ impl Agent for Dqn {
         ]
     }
     fn policy(&self) -> Box<dyn Policy> {
-        Box::new(DqnPolicy::new(self.online.clone(), self.config.dueling, self.n_actions))
+        Box::new(
+            DqnPolicy::new(self.online.clone(), self.config.dueling, self.n_actions)
+                .with_exploration(self.config.exploration_final_eps),
+        )
     }
     fn save(&self, w: &mut dyn Write) -> std::io::Result<()> {
         persist::save(w, &[(&self.online, Some(&self.adam)), (&self.target, None)], &self.rng)
@@ -394,13 +397,17 @@ pub struct DqnPolicy {
     obs: Vec<f32>,
     out: Vec<f32>,
     q: Vec<f32>,
+    /// The probability of a uniformly random action when sampled.
+    exploration: f64,
 }
 
 impl DqnPolicy {
-    /// The greedy policy of `net` (with a dueling head if `dueling`).
+    /// The greedy policy of `net` (with a dueling head if `dueling`), which explores with
+    /// probability 0.05 when sampled ([`DqnPolicy::with_exploration`] sets it).
     pub fn new(net: Mlp, dueling: bool, n_actions: usize) -> Self {
         let out = net.spec().output;
         Self {
+            exploration: 0.05,
             obs: vec![0.0; net.spec().input],
             out: vec![0.0; out],
             q: vec![0.0; n_actions],
@@ -408,6 +415,12 @@ impl DqnPolicy {
             dueling,
             n_actions,
         }
+    }
+
+    /// The same policy, exploring with probability `epsilon` when sampled.
+    pub fn with_exploration(mut self, epsilon: f64) -> Self {
+        self.exploration = epsilon;
+        self
     }
 
     /// Q-values of every action for `obs`.
@@ -428,6 +441,22 @@ impl Policy for DqnPolicy {
         check_observation(self.obs.len(), obs)?;
         action[0] = argmax(self.q_values(obs)) as f64;
         Ok(())
+    }
+
+    /// ε-greedy with the schedule's final ε, as SB3's DQN acts when not deterministic.
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        state: &[f64],
+        action: &mut [f64],
+        rng: &mut Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        if rng.random::<f64>() < self.exploration {
+            check_observation(self.obs.len(), obs)?;
+            action[0] = rng.random_range(0..self.n_actions) as f64;
+            return Ok(());
+        }
+        self.act(obs, state, action)
     }
 
     fn network(&self) -> Option<crate::export::Network> {

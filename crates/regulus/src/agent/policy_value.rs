@@ -415,6 +415,8 @@ impl PolicyValue {
             head: self.head.clone(),
             obs: vec![0.0; self.obs_dim],
             out: vec![0.0; self.head.output_dim()],
+            sampled: vec![0.0; self.head.output_dim()],
+            gsde: None,
         }
     }
 
@@ -789,6 +791,13 @@ macro_rules! on_policy_nets_methods {
 }
 pub(crate) use on_policy_nets_methods;
 
+/// Writes `a` (in [−1, 1] units) clipped to [−1, 1] and mapped onto the box.
+fn write_clipped(bounds: &ActionBox, a: &[f32], action: &mut [f64]) {
+    for (i, out) in action.iter_mut().enumerate() {
+        *out = bounds.unscale(i, a[i].clamp(-1.0, 1.0) as f64);
+    }
+}
+
 /// Writes observations (`rows × dim`) as f32, normalized when `rms` is given.
 pub(crate) fn prepare_obs(rms: Option<&RunningMeanStd>, obs: &[f64], out: &mut [f32]) {
     match rms {
@@ -808,6 +817,11 @@ pub struct OnPolicyPolicy {
     head: ActionHead,
     obs: Vec<f32>,
     out: Vec<f32>,
+    /// A sampled action, in [−1, 1] units before clipping (or a discrete index).
+    sampled: Vec<f32>,
+    /// gSDE's acting cache (for the features z(s)) and exploration matrix, drawn afresh at
+    /// every episode's first sampled action; made at the first one.
+    gsde: Option<(Cache, ExplorationMatrices)>,
 }
 
 impl OnPolicyPolicy {
@@ -832,9 +846,7 @@ impl Policy for OnPolicyPolicy {
         self.actor.predict(&self.obs, 1, &mut self.out);
         match &self.head {
             ActionHead::Gaussian { bounds, .. } | ActionHead::StateDependent { bounds, .. } => {
-                for (i, out) in action.iter_mut().enumerate() {
-                    *out = bounds.unscale(i, self.out[i].clamp(-1.0, 1.0) as f64);
-                }
+                write_clipped(bounds, &self.out, action);
             }
             ActionHead::Categorical { .. } => {
                 // The first of equal maxima, as torch.argmax.
@@ -848,6 +860,50 @@ impl Policy for OnPolicyPolicy {
             }
         }
         Ok(())
+    }
+
+    /// A draw from π: the Gaussian (state-dependent under gSDE) clipped to the box, as SB3
+    /// clips a sampled action, or a categorical draw from the logits.
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        _state: &[f64],
+        action: &mut [f64],
+        rng: &mut Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        check_observation(self.obs.len(), obs)?;
+        prepare_obs(self.obs_rms.as_ref(), obs, &mut self.obs);
+        match &self.head {
+            ActionHead::Gaussian { bounds, log_std } => {
+                self.actor.predict(&self.obs, 1, &mut self.out);
+                diag_gaussian_sample(&self.out, log_std, rng, &mut self.sampled);
+                write_clipped(bounds, &self.sampled, action);
+            }
+            ActionHead::StateDependent { bounds, features, log_std } => {
+                let d = bounds.dim();
+                let (cache, exploration) = self.gsde.get_or_insert_with(|| {
+                    (Cache::new(self.actor.spec(), 1), ExplorationMatrices::new(1, *features, d))
+                });
+                self.actor.forward(&self.obs, 1, cache);
+                let matrix = exploration.for_acting(log_std, rng);
+                sde_sample(cache.output(), cache.last_hidden(), matrix, d, &mut self.sampled);
+                write_clipped(bounds, &self.sampled, action);
+            }
+            ActionHead::Categorical { n } => {
+                self.actor.predict(&self.obs, 1, &mut self.out);
+                categorical_log_probs(&self.out, *n, &mut self.sampled);
+                let mut index = [0usize];
+                categorical_sample(&self.sampled, *n, rng, &mut index);
+                action[0] = index[0] as f64;
+            }
+        }
+        Ok(())
+    }
+
+    fn reset(&mut self, _seed: Option<u64>) {
+        if let Some((_, exploration)) = self.gsde.as_mut() {
+            exploration.end_rollout();
+        }
     }
 
     fn network(&self) -> Option<crate::export::Network> {

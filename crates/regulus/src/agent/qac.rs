@@ -303,6 +303,7 @@ impl Agent for Qac {
         Box::new(GreedyPolicy {
             actor: self.actor.clone(),
             logits: vec![0.0; self.n],
+            log_probs: vec![0.0; self.n],
             obs: vec![0.0; self.obs_dim],
         })
     }
@@ -405,6 +406,8 @@ impl OnPolicyAgent for Qac {
 struct GreedyPolicy {
     actor: Mlp,
     logits: Vec<f32>,
+    /// The softmax's logarithms, for sampled actions.
+    log_probs: Vec<f32>,
     obs: Vec<f32>,
 }
 
@@ -422,6 +425,26 @@ impl Policy for GreedyPolicy {
                 .enumerate()
                 .fold((0, f32::NEG_INFINITY), |b, (i, &v)| if v > b.1 { (i, v) } else { b });
         action[0] = best.0 as f64;
+        Ok(())
+    }
+
+    /// A draw from the actor's softmax, as the slides' actor-critic acts while it learns.
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        _state: &[f64],
+        action: &mut [f64],
+        rng: &mut Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        check_observation(self.obs.len(), obs)?;
+        self.obs.iter_mut().zip(obs).for_each(|(o, &v)| *o = v as f32);
+        self.actor.predict(&self.obs, 1, &mut self.logits);
+        let n = self.logits.len();
+        self.log_probs.resize(n, 0.0);
+        categorical_log_probs(&self.logits, n, &mut self.log_probs);
+        let mut index = [0usize];
+        categorical_sample(&self.log_probs, n, rng, &mut index);
+        action[0] = index[0] as f64;
         Ok(())
     }
 

@@ -521,6 +521,8 @@ pub struct SacPolicy {
     obs: Vec<f32>,
     raw: Vec<f32>,
     action: Vec<f32>,
+    /// The squashed Gaussian, for sampled actions.
+    gaussian: TanhGaussian,
 }
 
 impl SacPolicy {
@@ -531,8 +533,26 @@ impl SacPolicy {
             obs: vec![0.0; actor.spec().input],
             raw: vec![0.0; 2 * d],
             action: vec![0.0; d],
+            gaussian: TanhGaussian::new(d, 1),
             bounds,
             actor,
+        }
+    }
+
+    /// The actor's raw output (means, then log σ) for `obs`.
+    fn forward(&mut self, obs: &[f64]) -> Result<(), EnvError> {
+        check_observation(self.obs.len(), obs)?;
+        for (d, s) in self.obs.iter_mut().zip(obs) {
+            *d = *s as f32;
+        }
+        self.actor.predict(&self.obs, 1, &mut self.raw);
+        Ok(())
+    }
+
+    /// Writes `squashed` (in [−1, 1]) in the env's action units.
+    fn unscale(&self, squashed: &[f32], action: &mut [f64]) {
+        for (i, out) in action.iter_mut().enumerate() {
+            *out = self.bounds.unscale(i, squashed[i] as f64);
         }
     }
 }
@@ -542,15 +562,24 @@ impl Policy for SacPolicy {
         "SAC".into()
     }
     fn act(&mut self, obs: &[f64], _state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        check_observation(self.obs.len(), obs)?;
-        for (d, s) in self.obs.iter_mut().zip(obs) {
-            *d = *s as f32;
-        }
-        self.actor.predict(&self.obs, 1, &mut self.raw);
+        self.forward(obs)?;
         TanhGaussian::mean_action(&self.raw, 1, self.bounds.dim(), &mut self.action);
-        for (i, out) in action.iter_mut().enumerate() {
-            *out = self.bounds.unscale(i, self.action[i] as f64);
-        }
+        self.unscale(&self.action, action);
+        Ok(())
+    }
+
+    /// `tanh(μ + σ ε)`, as SB3's SAC samples.
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        _state: &[f64],
+        action: &mut [f64],
+        rng: &mut Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        self.forward(obs)?;
+        let (squashed, _) = self.gaussian.sample(&self.raw, 1, rng);
+        self.action.copy_from_slice(squashed);
+        self.unscale(&self.action, action);
         Ok(())
     }
 

@@ -11,7 +11,7 @@
 
 use crate::env::EnvError;
 use crate::plant::{wrap_angle, Plant, VarKind};
-use crate::policy::Policy;
+use crate::policy::{act_maybe_sampled, Policy};
 
 /// LF(θ) = exp(−gain · |θ|^power), with θ wrapped to (−π, π]; the thesis uses gain 2.6 and
 /// power 6.
@@ -75,6 +75,25 @@ impl HybridPolicy {
         Self { near, far, blend, buffer: Vec::new(), last_factor: 0.0 }
     }
 
+    /// `LF · near + (1 − LF) · far`, each sampled when `rng` is given.
+    fn blended(
+        &mut self,
+        obs: &[f64],
+        state: &[f64],
+        action: &mut [f64],
+        mut rng: Option<&mut rand_pcg::Pcg64Mcg>,
+    ) -> Result<(), EnvError> {
+        let lf = (self.blend)(state).clamp(0.0, 1.0);
+        self.last_factor = lf;
+        self.buffer.resize(action.len(), 0.0);
+        act_maybe_sampled(self.near.as_mut(), obs, state, action, rng.as_deref_mut())?;
+        act_maybe_sampled(self.far.as_mut(), obs, state, &mut self.buffer, rng)?;
+        for (a, far) in action.iter_mut().zip(&self.buffer) {
+            *a = lf * *a + (1.0 - lf) * far;
+        }
+        Ok(())
+    }
+
     /// LF of the last action.
     pub fn last_factor(&self) -> f64 {
         self.last_factor
@@ -86,15 +105,16 @@ impl Policy for HybridPolicy {
         format!("hybrid({} + {})", self.near.name(), self.far.name())
     }
     fn act(&mut self, obs: &[f64], state: &[f64], action: &mut [f64]) -> Result<(), EnvError> {
-        let lf = (self.blend)(state).clamp(0.0, 1.0);
-        self.last_factor = lf;
-        self.buffer.resize(action.len(), 0.0);
-        self.near.act(obs, state, action)?;
-        self.far.act(obs, state, &mut self.buffer)?;
-        for (a, far) in action.iter_mut().zip(&self.buffer) {
-            *a = lf * *a + (1.0 - lf) * far;
-        }
-        Ok(())
+        self.blended(obs, state, action, None)
+    }
+    fn act_sampled(
+        &mut self,
+        obs: &[f64],
+        state: &[f64],
+        action: &mut [f64],
+        rng: &mut rand_pcg::Pcg64Mcg,
+    ) -> Result<(), EnvError> {
+        self.blended(obs, state, action, Some(rng))
     }
     fn reset(&mut self, seed: Option<u64>) {
         self.near.reset(seed);
