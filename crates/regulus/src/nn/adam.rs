@@ -98,10 +98,14 @@ impl Adam {
         let (head, v) = self.moments.split_at_mut(self.v_at);
         let m = &mut head[M_AT..M_AT + self.n];
         let c = Coefficients { beta1, beta2, one_m_b1, one_m_b2, inv_bias2_sqrt, eps, step_size };
+        let v = &mut v[..self.n];
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: AVX is present (checked just above); the four slices have length n.
-            return unsafe { avx::step(&c, params, grads, m, &mut v[..self.n]) };
+        match super::isa() {
+            // SAFETY: the processor has the instruction set (`isa` checked); the four slices
+            // have length n.
+            super::Isa::Avx512 => return unsafe { avx::step512(&c, params, grads, m, v) },
+            super::Isa::Avx2 => return unsafe { avx::step(&c, params, grads, m, v) },
+            super::Isa::Portable => {}
         }
         step_portable(&c, params, grads, m, v);
     }
@@ -199,6 +203,40 @@ mod avx {
         }
         step_portable(c, &mut params[full..n], &grads[full..n], &mut m[full..n], &mut v[full..n]);
     }
+
+    /// [`step`] on 512-bit vectors, the same operations on 16 at a time.
+    #[target_feature(enable = "avx512f")]
+    pub(super) unsafe fn step512(
+        c: &Coefficients,
+        params: &mut [f32],
+        grads: &[f32],
+        m: &mut [f32],
+        v: &mut [f32],
+    ) {
+        let n = params.len().min(grads.len()).min(m.len()).min(v.len());
+        let full = n / 16 * 16;
+        let (pp, pg, pm, pv) = (params.as_mut_ptr(), grads.as_ptr(), m.as_mut_ptr(), v.as_mut_ptr());
+        let set = |x: f32| _mm512_set1_ps(x);
+        let (b1, b2, omb1, omb2) = (set(c.beta1), set(c.beta2), set(c.one_m_b1), set(c.one_m_b2));
+        let (inv, eps, step) = (set(c.inv_bias2_sqrt), set(c.eps), set(c.step_size));
+        let mut i = 0;
+        while i < full {
+            // SAFETY (all loads and stores): i + 16 <= full <= n, inside every slice.
+            let g = _mm512_loadu_ps(pg.add(i));
+            let mv = _mm512_add_ps(_mm512_mul_ps(b1, _mm512_loadu_ps(pm.add(i))), _mm512_mul_ps(omb1, g));
+            let vv = _mm512_add_ps(
+                _mm512_mul_ps(b2, _mm512_loadu_ps(pv.add(i))),
+                _mm512_mul_ps(_mm512_mul_ps(omb2, g), g),
+            );
+            let denom = _mm512_add_ps(_mm512_mul_ps(_mm512_sqrt_ps(vv), inv), eps);
+            let delta = _mm512_div_ps(_mm512_mul_ps(step, mv), denom);
+            _mm512_storeu_ps(pm.add(i), mv);
+            _mm512_storeu_ps(pv.add(i), vv);
+            _mm512_storeu_ps(pp.add(i), _mm512_sub_ps(_mm512_loadu_ps(pp.add(i)), delta));
+            i += 16;
+        }
+        step_portable(c, &mut params[full..n], &grads[full..n], &mut m[full..n], &mut v[full..n]);
+    }
 }
 
 #[cfg(test)]
@@ -227,11 +265,12 @@ mod tests {
 
     #[test]
     #[cfg(target_arch = "x86_64")]
-    fn the_avx_step_gives_the_portable_steps_bits() {
-        if !std::arch::is_x86_feature_detected!("avx") {
+    fn the_avx_steps_give_the_portable_steps_bits() {
+        if !super::super::Isa::Avx2.available() {
             return;
         }
-        for n in [1, 7, 8, 9, 100, 1027] {
+        let wide = super::super::Isa::Avx512.available();
+        for n in [1, 7, 8, 9, 17, 100, 1027] {
             let grads: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin() * 10f32.powi(i % 7 - 3)).collect();
             let c = Coefficients {
                 beta1: 0.9,
@@ -246,13 +285,24 @@ mod tests {
             let (mut p1, mut m1, mut v1) =
                 (start(0.0), start(1.0), start(2.0).iter().map(|x| x * x).collect::<Vec<_>>());
             let (mut p2, mut m2, mut v2) = (p1.clone(), m1.clone(), v1.clone());
+            let (mut p3, mut m3, mut v3) = (p1.clone(), m1.clone(), v1.clone());
             for _ in 0..3 {
                 step_portable(&c, &mut p1, &grads, &mut m1, &mut v1);
-                // SAFETY: AVX is present, checked above.
+                // SAFETY: AVX (and AVX-512F for the second) are present, checked above.
                 unsafe { avx::step(&c, &mut p2, &grads, &mut m2, &mut v2) };
+                if wide {
+                    unsafe { avx::step512(&c, &mut p3, &grads, &mut m3, &mut v3) };
+                }
             }
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!((bits(&p1), bits(&m1), bits(&v1)), (bits(&p2), bits(&m2), bits(&v2)), "n = {n}");
+            if wide {
+                assert_eq!(
+                    (bits(&p1), bits(&m1), bits(&v1)),
+                    (bits(&p3), bits(&m3), bits(&v3)),
+                    "512, n = {n}"
+                );
+            }
         }
     }
 }

@@ -1,16 +1,18 @@
-//! Which instruction set the matrix products run on: the widest the processor has, or a
-//! narrower one named by `REGULUS_ISA` (to time one against the other on the same machine).
+//! Which instruction set the engine's kernels run on (the matrix products, the row loops,
+//! Adam, tanh): the widest the processor has, or a narrower one named by `REGULUS_ISA` (to
+//! time one against the other on the same machine).
 //!
-//! Every path computes each element of a product as the same chain of fused multiply-adds
-//! in the same order, so the choice changes the speed and never the bits.
+//! Every path does the same operations in the same order (each element of a product the
+//! same chain of fused multiply-adds, Adam and tanh with none fused), so the choice changes
+//! the speed and never the bits.
 
 use std::fmt;
 use std::sync::OnceLock;
 
-/// The environment variable that narrows the products' instruction set.
+/// The environment variable that narrows the kernels' instruction set.
 pub const ISA_VAR: &str = "REGULUS_ISA";
 
-/// An instruction set of the matrix products, narrowest first.
+/// An instruction set of the kernels, narrowest first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Isa {
     /// Plain loops with `f32::mul_add` (a library call on x86 processors without FMA).
@@ -86,7 +88,7 @@ pub fn isa_from_env() -> Result<Isa, String> {
     }
 }
 
-/// The instruction set the products run on, chosen once per process: `REGULUS_ISA` when it
+/// The instruction set the kernels run on, chosen once per process: `REGULUS_ISA` when it
 /// names one this processor has, else the widest available (a bad setting is reported by
 /// [`isa_from_env`], which the command line calls first).
 pub fn isa() -> Isa {

@@ -63,18 +63,29 @@ fn apply_generic(y: &mut [f32]) {
     }
 }
 
+/// [`apply_generic`] compiled for AVX2: the same operations (none fused), on 8 lanes.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn apply_avx2(y: &mut [f32]) {
     apply_generic(y)
 }
 
-/// `y ← tanh(y)` element by element.
+/// [`apply_generic`] compiled for AVX-512F, on 16 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn apply_avx512(y: &mut [f32]) {
+    apply_generic(y)
+}
+
+/// `y ← tanh(y)` element by element, on the widest vectors [`super::isa`] allows.
 pub(crate) fn tanh_in_place(y: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2, the only feature the function is compiled for.
-        return unsafe { apply_avx2(y) };
+    match super::isa() {
+        // SAFETY: the processor has the instruction set, the only one the function is
+        // compiled for (`isa` checked).
+        super::Isa::Avx512 => return unsafe { apply_avx512(y) },
+        super::Isa::Avx2 => return unsafe { apply_avx2(y) },
+        super::Isa::Portable => {}
     }
     apply_generic(y)
 }
@@ -141,9 +152,25 @@ mod tests {
     #[test]
     fn every_processor_path_gives_the_same_bits() {
         let x: Vec<f32> = (0..10_000).map(|i| (i as f32 - 5000.0) * 2.3e-3).collect();
-        let (mut a, mut b) = (x.clone(), x);
-        tanh_in_place(&mut a);
-        apply_generic(&mut b);
-        assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+        let mut want = x.clone();
+        apply_generic(&mut want);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut got = x.clone();
+        tanh_in_place(&mut got);
+        assert_eq!(bits(&got), bits(&want));
+        #[cfg(target_arch = "x86_64")]
+        for isa in [super::super::Isa::Avx2, super::super::Isa::Avx512] {
+            if isa.available() {
+                let mut got = x.clone();
+                // SAFETY: the processor has the instruction set, checked just above.
+                unsafe {
+                    match isa {
+                        super::super::Isa::Avx2 => apply_avx2(&mut got),
+                        _ => apply_avx512(&mut got),
+                    }
+                }
+                assert_eq!(bits(&got), bits(&want), "{isa}");
+            }
+        }
     }
 }

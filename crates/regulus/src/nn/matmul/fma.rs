@@ -56,7 +56,7 @@ pub(super) unsafe fn gemm(
         }
         return;
     }
-    if will_pack(m, k, ldb) {
+    if will_pack(wide, m, k, ldb) {
         return s.packed_over_threads(m, n, threads, wide);
     }
     if wide {
@@ -164,9 +164,12 @@ impl Shared<'_> {
     }
 }
 
-/// Whether [`gemm`] copies B's panels ([`PACK_MIN_ROWS`], [`panel_spills`]).
-pub(super) fn will_pack(m: usize, k: usize, ldb: usize) -> bool {
-    m >= PACK_MIN_ROWS && panel_spills(k, ldb)
+/// Whether [`gemm`] copies B's panels ([`PACK_MIN_ROWS`], [`panel_spills`]). The 512-bit
+/// blocks read B in place: their 32-column panel rows are two whole lines, and packing
+/// them made a DQN run (256-wide layers, batch 64) 5–14 % slower on Zen 5 and TD3 and SAC at
+/// batch 256 no faster (BENCHMARKS.md).
+pub(super) fn will_pack(wide: bool, m: usize, k: usize, ldb: usize) -> bool {
+    !wide && m >= PACK_MIN_ROWS && panel_spills(k, ldb)
 }
 
 /// The operands of one product, as raw pointers (bounds were checked by the caller).

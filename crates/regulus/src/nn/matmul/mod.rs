@@ -85,7 +85,7 @@ fn gemm_with(
 ) {
     let threads = super::parallel::threads();
     #[cfg(target_arch = "x86_64")]
-    let packs = isa >= Isa::Avx2 && n > 1 && fma::will_pack(m, k, ldb);
+    let packs = isa >= Isa::Avx2 && n > 1 && fma::will_pack(isa == Isa::Avx512, m, k, ldb);
     #[cfg(not(target_arch = "x86_64"))]
     let packs = false;
     // A packed product shares out its panels (each thread copying only its own); any other
@@ -359,11 +359,12 @@ mod fma;
 #[cfg(target_arch = "x86_64")]
 mod avx512;
 
-/// Whether the AVX kernels below may run (the check is a cached atomic load).
+/// Whether the AVX kernels below may run: on AVX2 and wider, unless `REGULUS_ISA` asks for
+/// the portable loops (a cached load).
 #[cfg(target_arch = "x86_64")]
 #[inline]
 fn has_avx() -> bool {
-    std::arch::is_x86_feature_detected!("avx")
+    isa() >= Isa::Avx2
 }
 
 /// Partial sums of [`dot`]: two AVX registers' worth, so consecutive additions do not wait on

@@ -259,10 +259,10 @@ fn transpose_swaps_rows_and_columns() {
     }
 }
 
-/// Whether the vector kernels pack B for this product.
+/// Whether the 256-bit kernel packs B for this product.
 fn fma_packs(m: usize, k: usize, ldb: usize) -> bool {
     #[cfg(target_arch = "x86_64")]
-    return fma::will_pack(m, k, ldb);
+    return fma::will_pack(false, m, k, ldb);
     #[cfg(not(target_arch = "x86_64"))]
     return false;
 }
