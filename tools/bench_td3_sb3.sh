@@ -31,21 +31,8 @@ NETS=${NETS:-"400,300 64,64"}
 SEEDS=("$@")
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(0 1 2)
 
-has_sb3() { "$1/bin/python" -c 'import stable_baselines3, torch, gymnasium' 2>/dev/null; }
-if [ -z "${VENV:-}" ]; then
-    VENV=.venv-bench
-    if ! has_sb3 "$VENV"; then
-        for v in "$HOME"/.cache/regulus-ci/venv-*; do
-            if [ -d "$v" ] && has_sb3 "$v"; then VENV=$v; break; fi
-        done
-    fi
-fi
-if ! has_sb3 "$VENV"; then
-    echo "installing stable-baselines3 and gymnasium into $VENV (torch: ~2.5 GB download) ..." >&2
-    "$PYTHON" -m venv "$VENV"
-    "$VENV/bin/pip" install -q stable-baselines3 gymnasium
-fi
-echo "python with stable-baselines3: $VENV/bin/python" >&2
+. tools/lib/sb3_venv.sh
+find_sb3_venv
 
 echo "machine: $(lscpu | grep 'Model name' | sed 's/Model name: *//'), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
 cargo build --release -q -p regulus-cli

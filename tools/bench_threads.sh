@@ -18,20 +18,8 @@ cd "$(dirname "$0")/.."
 ROUNDS=${1:-3}
 SB3=${SB3:-1}
 
-has_sb3() { "$1/bin/python" -c 'import stable_baselines3, torch, gymnasium' 2>/dev/null; }
-if [ "$SB3" = 1 ] && [ -z "${VENV:-}" ]; then
-    VENV=.venv-bench
-    if ! has_sb3 "$VENV"; then
-        for v in "$HOME"/.cache/regulus-ci/venv-*; do
-            if [ -d "$v" ] && has_sb3 "$v"; then VENV=$v; break; fi
-        done
-    fi
-    if ! has_sb3 "$VENV"; then
-        echo "installing stable-baselines3 and gymnasium into $VENV (torch: ~2.5 GB download) ..." >&2
-        "${PYTHON:-python3}" -m venv "$VENV"
-        "$VENV/bin/pip" install -q stable-baselines3 gymnasium
-    fi
-fi
+. tools/lib/sb3_venv.sh
+[ "$SB3" != 1 ] || find_sb3_venv
 
 lscpu | grep -E 'Model name|CPU family|^Model:' | sed 's/  */ /g' >&2
 echo "flags: $(grep -o -w -E 'avx2|fma|avx512f' /proc/cpuinfo | sort -u | tr '\n' ' ')$(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2

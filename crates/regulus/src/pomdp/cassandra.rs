@@ -106,6 +106,56 @@ impl Pick {
     }
 }
 
+/// One index of a table: its elements' names, and what an element is called in messages.
+#[derive(Clone, Copy)]
+struct Axis<'n> {
+    names: &'n [String],
+    what: &'static str,
+}
+
+/// A table of T, O or R, filled entry by entry.
+struct Table<'n> {
+    axes: Vec<Axis<'n>>,
+    /// The picks an entry makes before it may give a block of numbers (R names its start
+    /// state before its matrix; T and O may give a whole matrix after the action).
+    min_picks: usize,
+    /// Whether a square block may be written `identity` (T's s × s′).
+    identity: bool,
+    values: Vec<f64>,
+}
+
+impl<'n> Table<'n> {
+    fn new(axes: Vec<Axis<'n>>, min_picks: usize, identity: bool) -> Self {
+        let len = axes.iter().map(|a| a.names.len()).product();
+        Self { axes, min_picks, identity, values: vec![0.0; len] }
+    }
+
+    /// Writes `block` (the values over the axes after the picked ones, row-major) at every
+    /// combination of the picks.
+    fn fill(&mut self, picks: &[Pick], block: &[f64]) {
+        let sizes: Vec<usize> = self.axes.iter().map(|a| a.names.len()).collect();
+        let ranges: Vec<std::ops::Range<usize>> = picks.iter().zip(&sizes).map(|(p, &n)| p.each(n)).collect();
+        let mut index: Vec<usize> = ranges.iter().map(|r| r.start).collect();
+        loop {
+            let offset = index.iter().zip(&sizes).fold(0, |at, (&i, &n)| at * n + i) * block.len();
+            self.values[offset..offset + block.len()].copy_from_slice(block);
+            // The next combination, the last pick fastest.
+            let mut k = picks.len();
+            loop {
+                if k == 0 {
+                    return;
+                }
+                k -= 1;
+                index[k] += 1;
+                if index[k] < ranges[k].end {
+                    break;
+                }
+                index[k] = ranges[k].start;
+            }
+        }
+    }
+}
+
 impl Parser {
     fn line(&self) -> usize {
         self.tokens.get(self.at).or(self.tokens.last()).map_or(0, |t| t.1)
@@ -265,128 +315,27 @@ impl Parser {
             return self.fail("the preamble must give states, actions and observations");
         }
         let (ns, na, no) = (states.len(), actions.len(), observations.len());
-        let mut t = vec![vec![vec![0.0; ns]; ns]; na];
-        let mut o = vec![vec![vec![0.0; no]; ns]; na];
-        // R(a, s, s′, o), folded at the end.
-        let mut r = vec![vec![vec![vec![0.0; no]; ns]; ns]; na];
+        let action = Axis { names: &actions, what: "action" };
+        let state = Axis { names: &states, what: "state" };
+        let observation = Axis { names: &observations, what: "observation" };
+        // T(a, s, s′), O(a, s′, o) and R(a, s, s′, o) (folded at the end), flat and row-major.
+        let mut t = Table::new(vec![action, state, state], 1, true);
+        let mut o = Table::new(vec![action, state, observation], 1, false);
+        let mut r = Table::new(vec![action, state, state, observation], 2, false);
         while self.at < self.tokens.len() {
             let w = self.word("T:, O: or R:")?;
             self.colon()?;
             match w.as_str() {
-                "T" => {
-                    let a = self.pick(&actions, "action")?;
-                    if !self.next_is_colon() {
-                        let m = self.numbers(ns * ns, ns, Some(ns))?;
-                        for a in a.each(na) {
-                            for s in 0..ns {
-                                t[a][s].copy_from_slice(&m[s * ns..(s + 1) * ns]);
-                            }
-                        }
-                        continue;
-                    }
-                    self.colon()?;
-                    let s = self.pick(&states, "state")?;
-                    if !self.next_is_colon() {
-                        let row = self.numbers(ns, ns, None)?;
-                        for a in a.each(na) {
-                            for s in s.each(ns) {
-                                t[a][s].copy_from_slice(&row);
-                            }
-                        }
-                        continue;
-                    }
-                    self.colon()?;
-                    let s2 = self.pick(&states, "state")?;
-                    let v = self.number()?;
-                    for a in a.each(na) {
-                        for s in s.each(ns) {
-                            for s2 in s2.each(ns) {
-                                t[a][s][s2] = v;
-                            }
-                        }
-                    }
-                }
-                "O" => {
-                    let a = self.pick(&actions, "action")?;
-                    if !self.next_is_colon() {
-                        let m = self.numbers(ns * no, no, None)?;
-                        for a in a.each(na) {
-                            for s in 0..ns {
-                                o[a][s].copy_from_slice(&m[s * no..(s + 1) * no]);
-                            }
-                        }
-                        continue;
-                    }
-                    self.colon()?;
-                    let s2 = self.pick(&states, "state")?;
-                    if !self.next_is_colon() {
-                        let row = self.numbers(no, no, None)?;
-                        for a in a.each(na) {
-                            for s2 in s2.each(ns) {
-                                o[a][s2].copy_from_slice(&row);
-                            }
-                        }
-                        continue;
-                    }
-                    self.colon()?;
-                    let ob = self.pick(&observations, "observation")?;
-                    let v = self.number()?;
-                    for a in a.each(na) {
-                        for s2 in s2.each(ns) {
-                            for ob in ob.each(no) {
-                                o[a][s2][ob] = v;
-                            }
-                        }
-                    }
-                }
-                "R" => {
-                    let a = self.pick(&actions, "action")?;
-                    self.colon()?;
-                    let s = self.pick(&states, "state")?;
-                    if !self.next_is_colon() {
-                        // A matrix over s′ × o.
-                        let m = self.numbers(ns * no, no, None)?;
-                        for a in a.each(na) {
-                            for s in s.each(ns) {
-                                for s2 in 0..ns {
-                                    r[a][s][s2].copy_from_slice(&m[s2 * no..(s2 + 1) * no]);
-                                }
-                            }
-                        }
-                        continue;
-                    }
-                    self.colon()?;
-                    let s2 = self.pick(&states, "state")?;
-                    if !self.next_is_colon() {
-                        let row = self.numbers(no, no, None)?;
-                        for a in a.each(na) {
-                            for s in s.each(ns) {
-                                for s2 in s2.each(ns) {
-                                    r[a][s][s2].copy_from_slice(&row);
-                                }
-                            }
-                        }
-                        continue;
-                    }
-                    self.colon()?;
-                    let ob = self.pick(&observations, "observation")?;
-                    let v = self.number()?;
-                    for a in a.each(na) {
-                        for s in s.each(ns) {
-                            for s2 in s2.each(ns) {
-                                for ob in ob.each(no) {
-                                    r[a][s][s2][ob] = v;
-                                }
-                            }
-                        }
-                    }
-                }
+                "T" => self.entry(&mut t)?,
+                "O" => self.entry(&mut o)?,
+                "R" => self.entry(&mut r)?,
                 other => {
                     return self
                         .fail(format!("unknown entry `{other}`: after the preamble come T:, O: and R:"))
                 }
             }
         }
+        let (t, o, r) = (t.values, o.values, r.values);
         let sign = if cost { -1.0 } else { 1.0 };
         let reward = (0..na)
             .map(|a| {
@@ -395,7 +344,8 @@ impl Parser {
                         let mut v = 0.0;
                         for s2 in 0..ns {
                             for ob in 0..no {
-                                v += t[a][s][s2] * o[a][s2][ob] * r[a][s][s2][ob];
+                                let at = ((a * ns + s) * ns + s2) * no + ob;
+                                v += t[(a * ns + s) * ns + s2] * o[(a * ns + s2) * no + ob] * r[at];
                             }
                         }
                         sign * v
@@ -403,18 +353,47 @@ impl Parser {
                     .collect()
             })
             .collect();
+        let nested = |flat: &[f64], rows: usize, cols: usize| -> Vec<Vec<Vec<f64>>> {
+            flat.chunks(rows * cols).map(|m| m.chunks(cols).map(<[f64]>::to_vec).collect()).collect()
+        };
         let initial_belief = start.unwrap_or_else(|| vec![1.0 / ns as f64; ns]);
         Pomdp {
             states,
             actions,
             observations,
             discount,
-            transition: t,
-            observation: o,
+            transition: nested(&t, ns, ns),
+            observation: nested(&o, ns, no),
             reward,
             initial_belief,
         }
         .validated()
+    }
+
+    /// One `T:`, `O:` or `R:` entry after its colon: a pick (name, index or `*`) on each axis
+    /// in turn, each followed by a colon, until the numbers for every remaining axis (from
+    /// the table's `min_picks`: a matrix, a row, or after the last axis a single value).
+    fn entry(&mut self, table: &mut Table<'_>) -> Result<(), PomdpError> {
+        let mut picks = Vec::with_capacity(table.axes.len());
+        loop {
+            let axis = table.axes[picks.len()];
+            picks.push(self.pick(axis.names, axis.what)?);
+            let rest = &table.axes[picks.len()..];
+            if rest.is_empty() {
+                let v = self.number()?;
+                table.fill(&picks, &[v]);
+                return Ok(());
+            }
+            if picks.len() >= table.min_picks && !self.next_is_colon() {
+                let count = rest.iter().map(|a| a.names.len()).product();
+                let row = rest[rest.len() - 1].names.len();
+                let identity = (table.identity && rest.len() == 2).then_some(row);
+                let values = self.numbers(count, row, identity)?;
+                table.fill(&picks, &values);
+                return Ok(());
+            }
+            self.colon()?;
+        }
     }
 
     /// After `start`: `: b₁ … bₙ`, `: state`, `: uniform`, `include: states…`,
