@@ -14,6 +14,7 @@ mod reproduce;
 mod runs;
 mod simulate;
 mod solve;
+mod solve_pomdp;
 mod study;
 mod train;
 

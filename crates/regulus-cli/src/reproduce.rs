@@ -118,6 +118,15 @@ pub fn run(args: &ReproduceArgs) -> Result<()> {
         args.out.join("REPORT.md").display(),
         elapsed()
     );
+    let used = &result.machine_use;
+    let cpu = used.busy_cores().map(|c| format!(", {c:.2} cores by CPU time")).unwrap_or_default();
+    eprintln!(
+        "training: {:.0} s of wall clock, the runs' seconds summed {:.0} s: {:.2} of {} workers busy{cpu}",
+        used.wall_seconds,
+        used.job_seconds,
+        used.busy_workers(),
+        used.workers
+    );
     Ok(())
 }
 

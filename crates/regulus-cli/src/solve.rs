@@ -1,8 +1,11 @@
-//! `regulus solve`: solve a finite MDP (the slides' gridworld or a file) and print V* and π*.
+//! `regulus solve`: solve a finite MDP (the slides' gridworld or a file) and print V* and π*,
+//! or a finite POMDP (`--pomdp`, in `solve_pomdp.rs`) and print its α-vectors.
 //!
 //! ```text
 //! regulus solve --mdp gridworld|FILE --method vi|pi|lp|q-learning|sarsa|qac
 //!               [--iterations K] [--noise 0.2] [--gamma 0.9] [--json]
+//! regulus solve --pomdp tiger|FILE.POMDP --method qmdp|exact|pbvi|perseus
+//!               [--iterations K] [--beliefs N] [--json]
 //! ```
 //!
 //! A gridworld prints as the slides draw it: a value grid with the slides' row numbers (0 at the
@@ -26,13 +29,24 @@ pub struct SolveArgs {
     /// `gridworld` (the slides' 4×4 gridworld) or a file: a graph MDP (`.csv` adjacency
     /// matrix, or `.toml` with a `matrix`), or a gridworld (`.toml` with a `map`, or a `.txt`
     /// text map: `#` obstacle, `+`/`-` exits, `S` start, `.` free).
-    #[arg(long, default_value = "gridworld")]
+    #[arg(long, default_value = "gridworld", conflicts_with = "pomdp")]
     pub mdp: String,
 
+    /// A POMDP instead: `tiger` (Kaelbling, Littman & Cassandra's, shipped) or a file in
+    /// Cassandra's `.POMDP` format; solved by `--method qmdp|exact|pbvi|perseus`.
+    #[arg(long, value_name = "tiger|FILE")]
+    pub pomdp: Option<String>,
+
     /// Solver: value iteration, policy iteration, the linear program, Q-learning, SARSA or the
-    /// slides' simple actor-critic.
-    #[arg(long, value_enum, default_value_t = Method::Vi)]
-    pub method: Method,
+    /// slides' simple actor-critic; for a POMDP, QMDP (the MDP upper bound), exact value
+    /// iteration with incremental pruning, PBVI or Perseus [default: vi; exact for a POMDP].
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+
+    /// PBVI: expansions of the belief set; Perseus: beliefs collected by a random walk
+    /// [default: 64].
+    #[arg(long, value_name = "N")]
+    pub beliefs: Option<usize>,
 
     /// vi: run exactly K sweeps from V = 0 (iteration 1 is the first sweep); pi: at most K
     /// evaluate-improve rounds; q-learning/sarsa: K episodes; qac: K env steps [default: until
@@ -86,18 +100,31 @@ pub enum Method {
     Sarsa,
     /// The slides' simple actor-critic (Algorithm 3) with tables.
     Qac,
+    /// POMDP: QMDP, the MDP's Q* as one α-vector per action (an upper bound).
+    Qmdp,
+    /// POMDP: exact value iteration over α-vectors with incremental pruning.
+    Exact,
+    /// POMDP: point-based value iteration (Pineau, Gordon & Thrun 2003).
+    Pbvi,
+    /// POMDP: Perseus (Spaan & Vlassis 2005).
+    Perseus,
 }
 
-impl From<Method> for problem::Method {
-    fn from(m: Method) -> Self {
-        match m {
+impl Method {
+    /// The MDP solver, or why this one solves POMDPs only.
+    fn for_mdp(self) -> Result<problem::Method> {
+        Ok(match self {
             Method::Vi => problem::Method::ValueIteration,
             Method::Pi => problem::Method::PolicyIteration,
             Method::Lp => problem::Method::LinearProgram,
             Method::QLearning => problem::Method::QLearning,
             Method::Sarsa => problem::Method::Sarsa,
             Method::Qac => problem::Method::ActorCritic,
-        }
+            Method::Qmdp | Method::Exact | Method::Pbvi | Method::Perseus => anyhow::bail!(
+                "--method {} solves POMDPs: give --pomdp tiger|FILE, or an MDP method (vi, pi, lp, q-learning, sarsa, qac)",
+                clap::ValueEnum::to_possible_value(&self).map(|v| v.get_name().to_string()).unwrap_or_default()
+            ),
+        })
     }
 }
 
@@ -112,9 +139,17 @@ pub enum ExplorationKind {
 
 /// Runs `regulus solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
+    if let Some(pomdp) = &args.pomdp {
+        return crate::solve_pomdp::run(pomdp, args);
+    }
+    if args.beliefs.is_some() {
+        anyhow::bail!(
+            "--beliefs is for the point-based POMDP solvers: give --pomdp tiger|FILE --method pbvi|perseus"
+        );
+    }
     let options = ProblemOptions { gamma: args.gamma, noise: args.noise, living_reward: args.living_reward };
     let problem = Problem::load(&args.mdp, &options).with_context(|| format!("--mdp {}", args.mdp))?;
-    let method = problem::Method::from(args.method);
+    let method = args.method.unwrap_or(Method::Vi).for_mdp()?;
     let exploration = match args.exploration {
         ExplorationKind::EpsilonGreedy => problem::ExplorationKind::EpsilonGreedy,
         ExplorationKind::Boltzmann => problem::ExplorationKind::Boltzmann,
@@ -156,7 +191,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     }
 
     let gamma = problem.mdp().gamma();
-    let after = match (outcome.iterations, args.method, outcome.converged) {
+    let after = match (outcome.iterations, args.method.unwrap_or(Method::Vi), outcome.converged) {
         (None, _, _) => "optimal values".to_string(),
         (Some(k), Method::Qac, _) => format!("values after {k} steps"),
         (Some(k), _, _) if method.is_tabular_learning() => {

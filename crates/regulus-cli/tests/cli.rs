@@ -711,3 +711,26 @@ fn bench_reports_work_time_and_rate_against_the_measured_peak() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("unknown workload `td3-fast`") && err.contains("td3-rltools"), "{err}");
 }
+
+#[test]
+fn solve_pomdp_gives_the_documented_keys_and_explains_mismatched_flags() {
+    let out = regulus(&["solve", "--pomdp", "tiger", "--method", "pbvi", "--beliefs", "20", "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON alone");
+    // The tiger's V(b0) (Kaelbling, Littman & Cassandra 1998; tools/make_pomdp_fixtures.py).
+    assert!((v["value"].as_f64().unwrap() - 19.371).abs() < 0.01, "{v}");
+    let vectors = v["alpha_vectors"].as_array().unwrap();
+    assert_eq!(vectors.len(), v["actions"].as_array().unwrap().len());
+    assert!(vectors.iter().all(|a| a.as_array().unwrap().len() == 2));
+    assert!(v["bound"].as_f64().unwrap() < 1e-3 && v["states"][0] == "tiger-left", "{v}");
+    for (args, says) in [
+        (&["solve", "--pomdp", "tiger", "--method", "vi"][..], "solves MDPs"),
+        (&["solve", "--method", "perseus"][..], "solves POMDPs"),
+        (&["solve", "--pomdp", "tiger", "--method", "qmdp", "--beliefs", "5"][..], "pbvi or perseus"),
+        (&["solve", "--pomdp", "missing.POMDP"][..], "could not read it"),
+    ] {
+        let out = regulus(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains(says), "{args:?}: {}", stderr(&out));
+    }
+}

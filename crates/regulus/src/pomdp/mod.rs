@@ -1,5 +1,6 @@
 //! Finite POMDPs (the slides' POMDP part): the model with its checks, Cassandra's `.POMDP`
-//! format, the exact belief update, and the solvers that act on beliefs.
+//! format, the exact belief update, and the solvers that act on beliefs: QMDP (the MDP upper
+//! bound), exact value iteration with incremental pruning, PBVI and Perseus.
 //!
 //! A belief b is a distribution over the states. After action a and observation o,
 //! b′(s′) ∝ O(o|s′,a) Σ_s T(s′|s,a) b(s) (Åström): [`belief::update`].
@@ -7,6 +8,7 @@
 pub mod alpha;
 pub mod belief;
 pub mod cassandra;
+pub mod exact;
 pub mod model;
 pub mod point_based;
 pub mod qmdp;

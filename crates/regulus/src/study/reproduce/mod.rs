@@ -82,6 +82,8 @@ pub struct Reproduction {
     pub summary: serde_json::Value,
     /// The studies the report holds (this call's and earlier ones' in the same directory).
     pub studies: Vec<Study>,
+    /// How this call's training used the machine.
+    pub machine_use: runner::MachineUse,
 }
 
 /// Events of a reproduction, for progress output.
@@ -222,7 +224,7 @@ pub fn reproduce(
     write_manifest(options, out, &earlier)?;
     let jobs = jobs(options, presets);
     events(&ReproduceEvent::Planned { jobs: jobs.len() });
-    runner::train_jobs(&jobs, presets, out, options.workers, options.resume, &|e| {
+    let (_, machine_use) = runner::train_jobs(&jobs, presets, out, options.workers, options.resume, &|e| {
         events(&ReproduceEvent::Job(e.clone()))
     })?;
     let mut studies = earlier;
@@ -232,7 +234,8 @@ pub fn reproduce(
     let pool = rayon::ThreadPoolBuilder::new().num_threads(options.workers.max(1)).build().map_err(|e| {
         StudyError::Config(format!("could not start {} worker threads: {e}", options.workers))
     })?;
-    let results = pool.install(|| measure(options, &studies, &out.join("runs"), events))?;
+    let mut results = pool.install(|| measure(options, &studies, &out.join("runs"), events))?;
+    results.machine_use = Some(machine_use.clone());
     let data = out.join("data");
     std::fs::create_dir_all(&data)
         .map_err(|e| StudyError::Io { context: format!("creating {}", data.display()), source: e })?;
@@ -245,7 +248,7 @@ pub fn reproduce(
     let json = serde_json::to_string_pretty(&summary).expect("the summary serializes");
     write_file(&out.join("summary.json"), json.as_bytes())?;
     write_manifest(options, out, &studies)?;
-    Ok(Reproduction { figures: results.figures(), findings, summary, studies })
+    Ok(Reproduction { figures: results.figures(), findings, summary, studies, machine_use })
 }
 
 fn measure(
@@ -287,5 +290,6 @@ fn measure(
         pg,
         sensor,
         safety,
+        machine_use: None,
     })
 }

@@ -8,9 +8,10 @@ use super::plan::Job;
 use crate::study::StudyError;
 use crate::train::overrides::resolve_config;
 use crate::train::run::{self, TrainConfig};
+use serde::Serialize;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -40,6 +41,40 @@ pub enum JobEvent {
         /// Jobs in all.
         total: usize,
     },
+}
+
+/// How the training of a reproduction used the machine: its wall clock next to the runs'
+/// own seconds and the workers' CPU seconds, whose ratios to it are the cores kept busy.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MachineUse {
+    /// Training runs, and worker threads.
+    pub jobs: usize,
+    /// Worker threads.
+    pub workers: usize,
+    /// Wall-clock seconds from the first run's start to the last one's end.
+    pub wall_seconds: f64,
+    /// The runs' own seconds, summed.
+    pub job_seconds: f64,
+    /// The CPU seconds the workers ran (Linux's per-thread `schedstat`; `None` elsewhere).
+    pub cpu_seconds: Option<f64>,
+}
+
+impl MachineUse {
+    /// The runs' seconds per wall-clock second: the workers kept busy, on average.
+    pub fn busy_workers(&self) -> f64 {
+        self.job_seconds / self.wall_seconds.max(1e-9)
+    }
+
+    /// CPU seconds per wall-clock second: the cores kept busy, on average.
+    pub fn busy_cores(&self) -> Option<f64> {
+        self.cpu_seconds.map(|c| c / self.wall_seconds.max(1e-9))
+    }
+}
+
+/// The CPU nanoseconds the calling thread has run (Linux), from `/proc/thread-self/schedstat`.
+fn thread_cpu_ns() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
 }
 
 /// The resolved config of a job: its preset with the job's overrides.
@@ -87,7 +122,8 @@ fn train_one(config: &TrainConfig, dir: &Path, resume: bool) -> Result<(bool, Op
 }
 
 /// Trains every job into `runs/<name>` under `out` with `workers` threads and returns the
-/// run directories in the jobs' order (the first error, in that order, if any failed). With `resume`, runs already in `out` are continued
+/// run directories in the jobs' order (the first error, in that order, if any failed), and
+/// how the training used the machine. With `resume`, runs already in `out` are continued
 /// or reused; without it, they are an error.
 pub fn train_jobs(
     jobs: &[Job],
@@ -96,7 +132,7 @@ pub fn train_jobs(
     workers: usize,
     resume: bool,
     events: &(dyn Fn(&JobEvent) + Sync),
-) -> Result<Vec<PathBuf>, StudyError> {
+) -> Result<(Vec<PathBuf>, MachineUse), StudyError> {
     let configs = jobs.iter().map(|j| job_config(j, presets)).collect::<Result<Vec<_>, _>>()?;
     let runs = out.join("runs");
     std::fs::create_dir_all(&runs)
@@ -107,43 +143,42 @@ pub fn train_jobs(
         .map_err(|e| StudyError::Config(format!("could not start {workers} worker threads: {e}")))?;
     // Workers take the jobs in the plan's order (longest first) from a shared counter, so
     // the long runs start at once and the short ones fill in at the end.
-    let next = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let done = AtomicUsize::new(0);
-    let total = jobs.len();
-    let results: Vec<Mutex<Option<Result<PathBuf, StudyError>>>> =
-        jobs.iter().map(|_| Mutex::new(None)).collect();
+    let queue = Queue {
+        jobs,
+        configs: &configs,
+        runs: &runs,
+        resume,
+        events,
+        next: AtomicUsize::new(0),
+        failed: AtomicBool::new(false),
+        done: AtomicUsize::new(0),
+        job_ns: AtomicU64::new(0),
+        results: jobs.iter().map(|_| Mutex::new(None)).collect(),
+    };
+    let (cpu_ns, cpu_known) = (AtomicU64::new(0), AtomicBool::new(true));
+    let wall = Instant::now();
     pool.scope(|scope| {
         for _ in 0..workers.max(1) {
-            scope.spawn(|_| loop {
-                if failed.load(Ordering::SeqCst) || crate::train::interrupt::stop_requested() {
-                    break;
+            scope.spawn(|_| {
+                let cpu_start = thread_cpu_ns();
+                queue.work();
+                match (cpu_start, thread_cpu_ns()) {
+                    (Some(a), Some(b)) => _ = cpu_ns.fetch_add(b.saturating_sub(a), Ordering::SeqCst),
+                    _ => cpu_known.store(false, Ordering::SeqCst),
                 }
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let (Some(job), Some(config)) = (jobs.get(k), configs.get(k)) else { break };
-                let dir = runs.join(&job.name);
-                let resumed = dir.join("checkpoint.bin").exists();
-                events(&JobEvent::Started { name: job.name.clone(), resumed });
-                let started = Instant::now();
-                let outcome = train_one(config, &dir, resume);
-                let finished = done.fetch_add(1, Ordering::SeqCst) + 1;
-                // After a failure the others finish their runs but start no new ones.
-                failed.fetch_or(outcome.is_err(), Ordering::SeqCst);
-                if let Ok((_, last_eval)) = &outcome {
-                    events(&JobEvent::Finished {
-                        name: job.name.clone(),
-                        seconds: started.elapsed().as_secs_f64(),
-                        last_eval: *last_eval,
-                        done: finished,
-                        total,
-                    });
-                }
-                *results[k].lock().expect("no worker panics while holding it") = Some(outcome.map(|_| dir));
             });
         }
     });
+    let total = jobs.len();
+    let machine = MachineUse {
+        jobs: total,
+        workers: workers.max(1),
+        wall_seconds: wall.elapsed().as_secs_f64(),
+        job_seconds: queue.job_ns.into_inner() as f64 * 1e-9,
+        cpu_seconds: cpu_known.into_inner().then(|| cpu_ns.into_inner() as f64 * 1e-9),
+    };
     let results: Vec<Option<Result<PathBuf, StudyError>>> =
-        results.into_iter().map(|m| m.into_inner().expect("no worker panicked")).collect();
+        queue.results.into_iter().map(|m| m.into_inner().expect("no worker panicked")).collect();
     if crate::train::interrupt::stop_requested() {
         return Err(StudyError::Interrupted);
     }
@@ -158,5 +193,54 @@ pub fn train_jobs(
     if dirs.len() < total {
         return Err(StudyError::Config("a training run failed; see above".into()));
     }
-    Ok(dirs)
+    Ok((dirs, machine))
+}
+
+/// What the workers share: the jobs, their configs, the next one to take, and the outcomes.
+struct Queue<'a> {
+    jobs: &'a [Job],
+    configs: &'a [TrainConfig],
+    runs: &'a Path,
+    resume: bool,
+    events: &'a (dyn Fn(&JobEvent) + Sync),
+    next: AtomicUsize,
+    failed: AtomicBool,
+    done: AtomicUsize,
+    job_ns: AtomicU64,
+    results: Vec<Mutex<Option<Result<PathBuf, StudyError>>>>,
+}
+
+impl Queue<'_> {
+    /// One worker: takes the next job until none is left (or one failed, or a stop was asked
+    /// for), trains it, and records its outcome and seconds.
+    fn work(&self) {
+        let total = self.jobs.len();
+        loop {
+            if self.failed.load(Ordering::SeqCst) || crate::train::interrupt::stop_requested() {
+                break;
+            }
+            let k = self.next.fetch_add(1, Ordering::SeqCst);
+            let (Some(job), Some(config)) = (self.jobs.get(k), self.configs.get(k)) else { break };
+            let dir = self.runs.join(&job.name);
+            let resumed = dir.join("checkpoint.bin").exists();
+            (self.events)(&JobEvent::Started { name: job.name.clone(), resumed });
+            let started = Instant::now();
+            let outcome = train_one(config, &dir, self.resume);
+            let seconds = started.elapsed().as_secs_f64();
+            self.job_ns.fetch_add((seconds * 1e9) as u64, Ordering::SeqCst);
+            let finished = self.done.fetch_add(1, Ordering::SeqCst) + 1;
+            // After a failure the others finish their runs but start no new ones.
+            self.failed.fetch_or(outcome.is_err(), Ordering::SeqCst);
+            if let Ok((_, last_eval)) = &outcome {
+                (self.events)(&JobEvent::Finished {
+                    name: job.name.clone(),
+                    seconds,
+                    last_eval: *last_eval,
+                    done: finished,
+                    total,
+                });
+            }
+            *self.results[k].lock().expect("no worker panics while holding it") = Some(outcome.map(|_| dir));
+        }
+    }
 }

@@ -1,0 +1,71 @@
+//! The POMDP solvers on the tiger against an independent reference: value iteration on the
+//! belief itself in NumPy (`tests/fixtures/pomdp/tiger.json`, from
+//! `tools/make_pomdp_fixtures.py`), which uses no α-vectors.
+
+use regulus::pomdp::exact::{self, ExactConfig};
+use regulus::pomdp::point_based::{pbvi, perseus, PointBasedConfig};
+use regulus::pomdp::{cassandra, qmdp, tiger};
+use serde_json::Value;
+
+fn reference() -> Value {
+    let path = format!("{}/../../tests/fixtures/pomdp/tiger.json", env!("CARGO_MANIFEST_DIR"));
+    serde_json::from_str(&std::fs::read_to_string(&path).expect("the tiger fixture")).expect("JSON")
+}
+
+/// The belief (tiger-left, tiger-right) of p = P(tiger-left).
+fn belief(p: f64) -> [f64; 2] {
+    [p, 1.0 - p]
+}
+
+#[test]
+fn exact_value_iteration_matches_the_belief_grid_and_its_policy() {
+    let r = reference();
+    let v = exact::solve(&tiger(), &ExactConfig { epsilon: 1e-9, ..ExactConfig::default() }).unwrap();
+    // The grid's linear interpolation errs by a few grid spacings' worth of slope at most.
+    let start = r["value_at_start"].as_f64().unwrap();
+    assert!((v.value - start).abs() < 1e-3, "exact {} against the grid's {start}", v.value);
+    assert!(v.bound < 1e-9, "bound {}", v.bound);
+    for (p, want) in r["values"].as_object().unwrap() {
+        let p: f64 = p.parse().unwrap();
+        let got = v.value_at(&belief(p));
+        assert!((got - want.as_f64().unwrap()).abs() < 1e-3, "V({p}) = {got}, grid {want}");
+    }
+    // Listen inside the grid's interval, open the far door outside it.
+    let (from, to) = (r["listen_from"].as_f64().unwrap(), r["listen_to"].as_f64().unwrap());
+    assert!(from > 0.0 && to < 1.0 && from < 0.5 && 0.5 < to);
+    let margin = 1e-3;
+    for k in 0..=200 {
+        let p = k as f64 / 200.0;
+        let action = v.action_at(&belief(p));
+        if p > from + margin && p < to - margin {
+            assert_eq!(action, 0, "listen at p = {p}");
+        } else if p < from - margin {
+            assert_eq!(action, 1, "open-left at p = {p}");
+        } else if p > to + margin {
+            assert_eq!(action, 2, "open-right at p = {p}");
+        }
+    }
+}
+
+#[test]
+fn point_based_solvers_come_within_one_percent_of_exact_and_qmdp_bounds_it_above() {
+    let t = tiger();
+    let exact = exact::solve(&t, &ExactConfig::default()).unwrap().value;
+    let config = PointBasedConfig { beliefs: 30, ..PointBasedConfig::default() };
+    let p = pbvi(&t, &config).unwrap().value;
+    let s = perseus(&t, &PointBasedConfig { beliefs: 200, iterations: 2000, ..config }).unwrap().value;
+    for (name, v) in [("PBVI", p), ("Perseus", s)] {
+        assert!(v <= exact + 1e-6, "{name} {v} is a lower bound of exact {exact}");
+        assert!(exact - v <= 0.01 * exact.abs(), "{name} {v} within 1 % of exact {exact}");
+    }
+    let upper = qmdp::solve(&t, 1e-9, 10_000).unwrap().value;
+    assert!(upper > exact, "QMDP {upper} bounds exact {exact} above");
+}
+
+#[test]
+fn a_written_and_reread_tiger_solves_to_the_same_value() {
+    let t = tiger();
+    let again = cassandra::parse(&cassandra::write(&t)).unwrap();
+    let config = ExactConfig::default();
+    assert_eq!(exact::solve(&t, &config).unwrap().value, exact::solve(&again, &config).unwrap().value);
+}
