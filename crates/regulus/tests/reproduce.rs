@@ -313,16 +313,13 @@ fn tiny_reproduction_is_complete_and_deterministic() {
         assert_eq!(read(&a.join("data").join(name)), read(&b.join("data").join(name)), "{name} differs");
     }
     assert_eq!(ra.summary, rb.summary);
-    // The report says how the training used the machine: wall clock, the runs' own seconds
-    // and the workers' CPU seconds.
+    // How the training used the machine (wall clock, the runs' own seconds, the workers' CPU
+    // seconds) is in machine_use.json, apart from the report.
     let used = &ra.machine_use;
     assert!(used.jobs > 0 && used.wall_seconds > 0.0 && used.job_seconds > 0.0, "{used:?}");
     assert!(used.busy_workers() <= used.workers as f64 * 1.05, "{used:?}");
-    let report = read(&a.join("REPORT.md"));
-    assert!(
-        report.contains(&format!("Training: {} runs on {} workers", used.jobs, used.workers)),
-        "{report}"
-    );
+    let file: serde_json::Value = serde_json::from_str(&read(&a.join("machine_use.json"))).unwrap();
+    assert_eq!(file["jobs"], used.jobs, "{file}");
     // A second call without --resume refuses to touch the runs; with it, reuses them.
     let err = run(&a, &options(2, false, &Study::ALL)).unwrap_err();
     assert!(err.contains("--resume"), "{err}");

@@ -234,8 +234,7 @@ pub fn reproduce(
     let pool = rayon::ThreadPoolBuilder::new().num_threads(options.workers.max(1)).build().map_err(|e| {
         StudyError::Config(format!("could not start {} worker threads: {e}", options.workers))
     })?;
-    let mut results = pool.install(|| measure(options, &studies, &out.join("runs"), events))?;
-    results.machine_use = Some(machine_use.clone());
+    let results = pool.install(|| measure(options, &studies, &out.join("runs"), events))?;
     let data = out.join("data");
     std::fs::create_dir_all(&data)
         .map_err(|e| StudyError::Io { context: format!("creating {}", data.display()), source: e })?;
@@ -247,6 +246,9 @@ pub fn reproduce(
     write_file(&out.join("REPORT.md"), report::markdown(&results, &findings).as_bytes())?;
     let json = serde_json::to_string_pretty(&summary).expect("the summary serializes");
     write_file(&out.join("summary.json"), json.as_bytes())?;
+    // Timings stay out of the report and the summary, which the seeds and budget alone decide.
+    let used = serde_json::to_string_pretty(&machine_use).expect("the timings serialize");
+    write_file(&out.join("machine_use.json"), used.as_bytes())?;
     write_manifest(options, out, &studies)?;
     Ok(Reproduction { figures: results.figures(), findings, summary, studies, machine_use })
 }
@@ -290,6 +292,5 @@ fn measure(
         pg,
         sensor,
         safety,
-        machine_use: None,
     })
 }

@@ -64,22 +64,6 @@ pub fn markdown(results: &Results, findings: &[Finding]) -> String {
             format!("the presets of `configs/` with these changes: {}; every other setting as the preset", changed.join("; "))
         }
     );
-    if let Some(m) = &results.machine_use {
-        let cpu = match (m.cpu_seconds, m.busy_cores()) {
-            (Some(c), Some(busy)) => format!(", the workers' CPU seconds to {c:.0} s ({busy:.2} cores busy)"),
-            _ => String::new(),
-        };
-        let _ = writeln!(
-            s,
-            "Training: {} runs on {} workers, longest budget first, in {:.0} s of wall clock; the runs' own seconds sum \
-             to {:.0} s ({:.2} workers busy on average){cpu}.\n",
-            m.jobs,
-            m.workers,
-            m.wall_seconds,
-            m.job_seconds,
-            m.busy_workers()
-        );
-    }
     let count = |v: Verdict| findings.iter().filter(|f| f.verdict == v).count();
     let _ = writeln!(s, "## Findings\n");
     let _ = writeln!(

@@ -42,9 +42,6 @@ pub struct Results {
     pub sensor: Option<Vec<SensorNoise>>,
     /// The safe-exploration study, per plant.
     pub safety: Option<Vec<SafetyStudy>>,
-    /// How this call's training used the machine (in the report, not the summary, whose
-    /// numbers depend only on the seeds and budget).
-    pub machine_use: Option<super::runner::MachineUse>,
 }
 
 impl Results {
