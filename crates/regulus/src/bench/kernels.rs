@@ -1,10 +1,11 @@
 //! The engine's matrix products alone, at the shapes the workloads' layers give them: for a
 //! layer of `input → output` at batch B, the forward pass (B × output × input, the weights
-//! transposed), the input gradient (B × input × output) and the weight gradient
+//! transposed, or the batch laid out feature by feature), the input gradient (B × input × output) and the weight gradient
 //! (output × input × B, δ read transposed in place). Whole-run shares say how far a workload
 //! is from the peak; these say how much of that gap the kernel itself leaves.
 
 use super::Peak;
+use crate::nn::feature_major;
 use crate::nn::matmul::{gemm, gemm_weights, Epilogue, Init};
 use serde::Serialize;
 use std::time::Instant;
@@ -14,6 +15,9 @@ use std::time::Instant;
 pub enum Product {
     /// `Y = X Wᵀ + b` from W itself, with ReLU in the store.
     Forward,
+    /// `Yᵀ = W Xᵀ + b`, the same forward pass with the batch laid out feature by feature
+    /// (in panels of samples), W read as stored.
+    ForwardInPanels,
     /// `dX = δ W`.
     InputGradient,
     /// `dW += δᵀ X`.
@@ -67,9 +71,11 @@ fn products(peak: &Peak, threads: usize) -> Vec<KernelTiming> {
         let mut y = vec![0.0f32; batch * output];
         let mut dx = vec![0.0f32; batch * input];
         let mut dw = vec![0.0f32; output * input];
-        for product in [Product::Forward, Product::InputGradient, Product::WeightGradient] {
+        let products =
+            [Product::Forward, Product::ForwardInPanels, Product::InputGradient, Product::WeightGradient];
+        for product in products {
             let (m, n, k) = match product {
-                Product::Forward => (batch, output, input),
+                Product::Forward | Product::ForwardInPanels => (batch, output, input),
                 Product::InputGradient => (batch, input, output),
                 Product::WeightGradient => (output, input, batch),
             };
@@ -85,6 +91,9 @@ fn products(peak: &Peak, threads: usize) -> Vec<KernelTiming> {
                     Init::Bias(&bias),
                     Epilogue::Relu,
                 ),
+                Product::ForwardInPanels => {
+                    feature_major::layer_forward(&w, &bias, input, output, &x, batch, &mut y, Epilogue::Relu)
+                }
                 Product::InputGradient => gemm(
                     batch,
                     input,

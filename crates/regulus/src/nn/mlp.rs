@@ -14,6 +14,7 @@ use std::fmt;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::feature_major;
 use super::matmul::{self, Epilogue, Init};
 use super::norm;
 use super::NnError;
@@ -23,6 +24,11 @@ use super::NnError;
 /// `benches/nn.rs` (2×64 and 2×256 actors): from batch 2 up the kernel is faster (1.70 against
 /// 1.99 µs at 2×64, batch 2; 31.5 against 37.2 µs at 2×256, batch 4).
 const SMALL_BATCH: usize = 2;
+
+/// From this batch up, a network without layer normalization may run its forward pass on
+/// the batch laid out feature by feature ([`feature_major`]), which reads W as stored
+/// instead of gathering Wᵀ; below it the panels would fill a fraction of a vector's lanes.
+const FEATURE_MAJOR_BATCH: usize = 16;
 
 /// The nonlinearity after a layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -309,17 +315,84 @@ impl Mlp {
     pub fn forward<'c>(&self, input: &[f32], batch: usize, cache: &'c mut Cache) -> &'c [f32] {
         assert_eq!(input.len(), batch * self.spec.input, "Mlp::forward: input length is not batch × input");
         cache.prepare(&self.layers, batch);
-        let Cache { acts, wt, zhat, rstd, .. } = cache;
-        acts[0][..input.len()].copy_from_slice(input);
-        for (l, layer) in self.layers.iter().enumerate() {
-            let (before, after) = acts.split_at_mut(l + 1);
-            let x = &before[l][..batch * layer.input];
-            let y = &mut after[0][..batch * layer.output];
-            let keep =
-                layer.norm_offset.map(|_| (&mut zhat[l][..batch * layer.output], &mut rstd[l][..batch]));
-            self.layer_forward(layer, x, batch, y, wt, keep);
+        cache.acts[0][..input.len()].copy_from_slice(input);
+        if self.feature_major(batch, true) {
+            self.forward_in_panels(input, batch, cache);
+        } else {
+            let Cache { acts, wt, zhat, rstd, .. } = cache;
+            for (l, layer) in self.layers.iter().enumerate() {
+                let (before, after) = acts.split_at_mut(l + 1);
+                let x = &before[l][..batch * layer.input];
+                let y = &mut after[0][..batch * layer.output];
+                let keep =
+                    layer.norm_offset.map(|_| (&mut zhat[l][..batch * layer.output], &mut rstd[l][..batch]));
+                self.layer_forward(layer, x, batch, y, wt, keep);
+            }
         }
         &cache.acts[self.layers.len()][..batch * self.spec.output]
+    }
+
+    /// Whether a forward pass of `batch` rows runs feature by feature: from
+    /// [`FEATURE_MAJOR_BATCH`] rows, without layer normalization, when rearranging the batch
+    /// moves fewer values than gathering the weights would (the input and the output, and
+    /// with `keep_hidden`, for a forward pass that a backward pass may follow, which reads
+    /// every layer's output in rows, the hidden layers' outputs too), and when its panels
+    /// leave no more vector lanes idle than the layers' widths do in rows (a batch of 100
+    /// through 64-wide layers stays in rows; a 2-output layer in rows fills 2 lanes of 16).
+    fn feature_major(&self, batch: usize, keep_hidden: bool) -> bool {
+        #[cfg(test)]
+        if let Some(panels) = tests::LAYOUT.get() {
+            return panels && !self.spec.layer_norm && batch >= FEATURE_MAJOR_BATCH;
+        }
+        if self.spec.layer_norm || batch < FEATURE_MAJOR_BATCH {
+            return false;
+        }
+        let hidden: usize = if keep_hidden { self.spec.hidden.iter().sum() } else { 0 };
+        let output = if self.spec.output > 1 { self.spec.output } else { 0 };
+        let moved = batch * (self.spec.input + hidden + output);
+        let gathered: usize = self.layers.iter().filter(|l| l.output > 1).map(|l| l.input * l.output).sum();
+        let idle_in_panels = feature_major::idle_lanes_in_panels(batch)
+            * self.layers.iter().map(|l| l.input * l.output).sum::<usize>();
+        let idle_in_rows = batch
+            * self
+                .layers
+                .iter()
+                .filter(|l| l.output > 1)
+                .map(|l| l.input * feature_major::idle_lanes_in_rows(l.output))
+                .sum::<usize>();
+        moved < gathered && idle_in_panels <= idle_in_rows
+    }
+
+    /// [`Mlp::forward`] feature by feature: every layer's output is computed in panels,
+    /// then laid out in rows in the cache for the backward pass (the input is there already).
+    fn forward_in_panels(&self, input: &[f32], batch: usize, cache: &mut Cache) {
+        let Cache { acts, panels, widths, .. } = cache;
+        for (p, &w) in panels.iter_mut().zip(widths.iter()) {
+            if p.len() < batch * w {
+                p.resize(batch * w, 0.0);
+            }
+        }
+        feature_major::pack(input, batch, self.spec.input, &mut panels[0][..input.len()]);
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (before, after) = panels.split_at_mut(l + 1);
+            let y = &mut after[0][..batch * layer.output];
+            self.layer_forward_in_panels(layer, &before[l][..batch * layer.input], batch, y);
+            feature_major::unpack(y, batch, layer.output, &mut acts[l + 1][..batch * layer.output]);
+        }
+    }
+
+    /// One layer's forward pass on panels ([`feature_major::layer_forward`]), ReLU in the
+    /// kernel's stores; only for networks without layer normalization.
+    fn layer_forward_in_panels(&self, layer: &LayerInfo, xt: &[f32], batch: usize, yt: &mut [f32]) {
+        debug_assert!(layer.norm_offset.is_none());
+        let w = &self.params[layer.weight_offset..layer.bias_offset];
+        let b = &self.params[layer.bias_offset..layer.bias_offset + layer.output];
+        let relu = layer.activation == Activation::Relu;
+        let epilogue = if relu { Epilogue::Relu } else { Epilogue::None };
+        feature_major::layer_forward(w, b, layer.input, layer.output, xt, batch, yt, epilogue);
+        if !relu {
+            layer.activation.apply(yt);
+        }
     }
 
     /// Computes the outputs of `input` into `out` (`batch × output`) without a cache: for
@@ -335,14 +408,23 @@ impl Mlp {
         PREDICT_SCRATCH.with(|cell| {
             let mut guard = cell.borrow_mut();
             let (a, b, wt) = &mut *guard;
-            let widest = self.spec.hidden.iter().copied().max().unwrap_or(0) * batch;
+            let panels = self.feature_major(batch, false);
+            let widest = self.spec.hidden.iter().copied().chain(panels.then_some(self.spec.output)).max();
+            let widest = widest.unwrap_or(0) * batch;
             if a.len() < widest {
                 a.resize(widest, 0.0);
                 b.resize(widest, 0.0);
             }
-            let largest = self.layers.iter().map(|l| l.input * l.output).max().unwrap_or(0);
+            let largest = if panels {
+                batch * self.spec.input
+            } else {
+                self.layers.iter().map(|l| l.input * l.output).max().unwrap_or(0)
+            };
             if batch >= SMALL_BATCH && wt.len() < largest {
                 wt.resize(largest, 0.0);
+            }
+            if panels {
+                return self.predict_in_panels(input, batch, out, a, b, wt);
             }
             if n == 1 {
                 self.layer_forward(&self.layers[0], input, batch, out, wt, None);
@@ -368,6 +450,33 @@ impl Mlp {
                 }
             }
         });
+    }
+
+    /// [`Mlp::predict`] feature by feature: the input is laid out in panels in `xt`, the
+    /// layers alternate between `a` and `b`, and the output is laid out in rows again
+    /// (a one-output network's panels are its rows, so its last layer writes `out`).
+    fn predict_in_panels(
+        &self,
+        input: &[f32],
+        batch: usize,
+        out: &mut [f32],
+        a: &mut [f32],
+        b: &mut [f32],
+        xt: &mut [f32],
+    ) {
+        let xt = &mut xt[..input.len()];
+        feature_major::pack(input, batch, self.spec.input, xt);
+        let n = self.layers.len();
+        let (mut cur, mut next) = (a, b);
+        for (l, layer) in self.layers.iter().enumerate() {
+            let x = if l == 0 { &*xt } else { &cur[..batch * layer.input] };
+            if l + 1 == n && layer.output == 1 {
+                return self.layer_forward_in_panels(layer, x, batch, out);
+            }
+            self.layer_forward_in_panels(layer, x, batch, &mut next[..batch * layer.output]);
+            std::mem::swap(&mut cur, &mut next);
+        }
+        feature_major::unpack(&cur[..out.len()], batch, self.spec.output, out);
     }
 
     /// `y = f(x Wᵀ + b)`, or `y = f(LN(x Wᵀ + b))` for a normalized layer, for one layer;
@@ -626,6 +735,9 @@ pub struct Cache {
     delta_next: Vec<f32>,
     /// Scratch for one layer's transposed weight matrix in a batched forward pass.
     wt: Vec<f32>,
+    /// Like `acts`, in panels ([`feature_major`]), for a forward pass feature by feature;
+    /// grown on the first such pass.
+    panels: Vec<Vec<f32>>,
     /// Whether the spec normalizes its hidden layers.
     layer_norm: bool,
     /// Per layer, ẑ (`batch × width`) and 1/√(σ² + ε) (`batch`) of its normalization; empty
@@ -645,11 +757,13 @@ impl Cache {
             delta: Vec::new(),
             delta_next: Vec::new(),
             wt: Vec::new(),
+            panels: Vec::new(),
             layer_norm: spec.layer_norm,
             zhat: Vec::new(),
             rstd: Vec::new(),
         };
         cache.acts = cache.widths.iter().map(|_| Vec::new()).collect();
+        cache.panels = cache.widths.iter().map(|_| Vec::new()).collect();
         let layers = cache.widths.len() - 1;
         cache.zhat = (0..layers).map(|_| Vec::new()).collect();
         cache.rstd = (0..layers).map(|_| Vec::new()).collect();
@@ -719,5 +833,96 @@ impl Cache {
         assert!(self.matches(layers), "Mlp::forward: the cache was made for another network shape");
         self.grow(batch);
         self.batch = batch;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// `Some(true)`: every forward pass that may run feature by feature does; `Some(false)`:
+        /// none does; `None`: [`Mlp::feature_major`] decides.
+        pub(super) static LAYOUT: Cell<Option<bool>> = const { Cell::new(None) };
+    }
+
+    fn laid_out<T>(panels: bool, f: impl FnOnce() -> T) -> T {
+        LAYOUT.set(Some(panels));
+        let out = f();
+        LAYOUT.set(None);
+        out
+    }
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// Forward passes feature by feature give the bits of forward passes in rows: the
+    /// outputs, the cached activations (so the backward pass's gradients) and predict's
+    /// outputs, for one-output and wider networks, every activation, no hidden layer, and
+    /// batches whose last panels are partial.
+    #[test]
+    fn forward_passes_in_panels_give_the_bits_of_forward_passes_in_rows() {
+        use Activation::*;
+        let specs = [
+            (4, vec![256, 256], 2, Relu, Identity),
+            (3, vec![64, 64], 1, Relu, Identity),
+            (17, vec![7], 5, Tanh, Tanh),
+            (3, vec![], 3, Relu, Identity),
+            (5, vec![40, 33], 1, Tanh, Identity),
+            (2, vec![16], 9, Identity, Relu),
+        ];
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+        for (input, hidden, output, activation, output_activation) in specs {
+            let spec = MlpSpec { input, hidden, output, activation, output_activation, layer_norm: false };
+            let net = Mlp::new(spec.clone(), &mut rng);
+            for batch in [16, 17, 33, 64, 65, 100] {
+                let x: Vec<f32> = (0..batch * input).map(|i| (i as f32 * 0.37).sin() * 2.0).collect();
+                let dy: Vec<f32> = (0..batch * output).map(|i| (i as f32 * 0.53).cos()).collect();
+                let run = |panels: bool| {
+                    laid_out(panels, || {
+                        let mut cache = Cache::new(&spec, batch);
+                        let y = net.forward(&x, batch, &mut cache).to_vec();
+                        let mut grads = vec![0.0; net.num_params()];
+                        let mut gi = vec![0.0; batch * input];
+                        net.backward(&mut cache, &dy, &mut grads, Some(&mut gi));
+                        let mut p = vec![f32::NAN; batch * output];
+                        net.predict(&x, batch, &mut p);
+                        (bits(&y), bits(cache.last_hidden()), bits(&grads), bits(&gi), bits(&p))
+                    })
+                };
+                assert_eq!(run(true), run(false), "{spec:?}, batch {batch}");
+            }
+        }
+    }
+
+    /// The layout is chosen by the values it moves and the lanes it leaves idle: a DQN's
+    /// [256, 256] network at batch 64 runs feature by feature, TD3's [400, 300] critic at
+    /// batch 256 in rows when a backward pass follows and feature by feature when none does,
+    /// a [64, 64] actor at batch 96 feature by feature but at 100 in rows; small batches and
+    /// normalized layers always in rows.
+    #[test]
+    fn the_layout_follows_the_values_it_moves() {
+        let spec = |input, hidden: &[usize], output| MlpSpec {
+            input,
+            hidden: hidden.to_vec(),
+            output,
+            activation: Activation::Relu,
+            output_activation: Activation::Identity,
+            layer_norm: false,
+        };
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0);
+        let dqn = Mlp::new(spec(4, &[256, 256], 2), &mut rng);
+        assert!(dqn.feature_major(64, true) && dqn.feature_major(64, false));
+        assert!(!dqn.feature_major(8, false));
+        let critic = Mlp::new(spec(4, &[400, 300], 1), &mut rng);
+        assert!(!critic.feature_major(256, true) && critic.feature_major(256, false));
+        let normed = Mlp::new(MlpSpec { layer_norm: true, ..spec(4, &[256, 256], 2) }, &mut rng);
+        assert!(!normed.feature_major(64, false));
+        // TD3's actor in RLtools' configuration: 100 samples fill their last panel 4 wide.
+        let actor = Mlp::new(spec(3, &[64, 64], 1), &mut rng);
+        assert!(!actor.feature_major(100, false) && actor.feature_major(96, false));
     }
 }

@@ -48,6 +48,7 @@
 mod adam;
 mod categorical;
 mod error;
+pub(crate) mod feature_major;
 pub mod flops;
 mod heads;
 mod init;

@@ -23,16 +23,7 @@ pub(super) unsafe fn dot(a: &[f32], b: &[f32]) -> f32 {
         hi = _mm256_add_ps(hi, _mm256_mul_ps(_mm256_loadu_ps(pa.add(i + 8)), _mm256_loadu_ps(pb.add(i + 8))));
         i += LANES;
     }
-    // Lanes l and l + 8, then l + 4, l + 2, l + 1: the portable reduction's order.
-    let s8 = _mm256_add_ps(lo, hi);
-    let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
-    let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
-    let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));
-    let mut sum = _mm_cvtss_f32(s1);
-    for (x, y) in a[full..].iter().zip(&b[full..]) {
-        sum += x * y;
-    }
-    sum
+    finish(lo, hi, &a[full..], &b[full..])
 }
 
 #[target_feature(enable = "avx")]
@@ -54,12 +45,57 @@ unsafe fn axpy(g: f32, x: &[f32], y: &mut [f32]) {
     }
 }
 
+/// `y = W x + bias`, four rows at a time: each row is [`dot`]'s operations in its order, but
+/// the four rows' additions do not wait on each other (one row alone waits on its own
+/// partial sums, 3–4 cycles per 16 columns), and each 16 columns of x are loaded once.
 #[target_feature(enable = "avx")]
 pub(super) unsafe fn matvec(w: &[f32], x: &[f32], bias: &[f32], y: &mut [f32]) {
+    const ROWS: usize = 4;
     let n = x.len();
-    for ((yo, row), bo) in y.iter_mut().zip(w.chunks_exact(n)).zip(bias) {
-        *yo = bo + dot(row, x);
+    let rows = y.len().min(bias.len()).min(w.len().checked_div(n).unwrap_or(usize::MAX));
+    let full = n / LANES * LANES;
+    let (pw, px) = (w.as_ptr(), x.as_ptr());
+    let mut r0 = 0;
+    while r0 + ROWS <= rows {
+        let mut lo = [_mm256_setzero_ps(); ROWS];
+        let mut hi = [_mm256_setzero_ps(); ROWS];
+        let mut i = 0;
+        while i < full {
+            // SAFETY (all loads): i + 16 <= full <= n, and row r0 + r < rows is inside w.
+            let (xl, xh) = (_mm256_loadu_ps(px.add(i)), _mm256_loadu_ps(px.add(i + 8)));
+            for r in 0..ROWS {
+                let row = pw.add((r0 + r) * n + i);
+                lo[r] = _mm256_add_ps(lo[r], _mm256_mul_ps(_mm256_loadu_ps(row), xl));
+                hi[r] = _mm256_add_ps(hi[r], _mm256_mul_ps(_mm256_loadu_ps(row.add(8)), xh));
+            }
+            i += LANES;
+        }
+        for r in 0..ROWS {
+            let row = &w[(r0 + r) * n..(r0 + r + 1) * n];
+            y[r0 + r] = bias[r0 + r] + finish(lo[r], hi[r], &row[full..], &x[full..]);
+        }
+        r0 += ROWS;
     }
+    for r in r0..rows {
+        y[r] = bias[r] + dot(&w[r * n..(r + 1) * n], x);
+    }
+}
+
+/// The end of [`dot`]: its two vectors of partial sums reduced in the portable order, then
+/// the tail added in order.
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn finish(lo: __m256, hi: __m256, a_tail: &[f32], b_tail: &[f32]) -> f32 {
+    // Lanes l and l + 8, then l + 4, l + 2, l + 1: the portable reduction's order.
+    let s8 = _mm256_add_ps(lo, hi);
+    let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+    let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+    let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));
+    let mut sum = _mm_cvtss_f32(s1);
+    for (x, y) in a_tail.iter().zip(b_tail) {
+        sum += x * y;
+    }
+    sum
 }
 
 #[target_feature(enable = "avx")]

@@ -111,6 +111,11 @@ unsafe fn block<const R: usize, const NV: usize, const MASKED: bool>(
                 }
             }
         }
+        Init::RowBias(bias) => {
+            for (r, row) in acc.iter_mut().enumerate() {
+                *row = [_mm512_set1_ps(*bias.get_unchecked(i0 + r)); NV];
+            }
+        }
     }
     // Advanced with wrapping_add: after the last p they point past the operands.
     let mut ap = s.a.add(i0 * s.rsa);
@@ -155,5 +160,66 @@ fn grad(act: Activation, a: __m512, d: __m512) -> __m512 {
         Activation::Relu => _mm512_maskz_mov_ps(_mm512_cmp_ps_mask::<_CMP_GT_OQ>(a, _mm512_setzero_ps()), d),
         Activation::Tanh => _mm512_mul_ps(d, _mm512_sub_ps(_mm512_set1_ps(1.0), _mm512_mul_ps(a, a))),
         Activation::Identity => d,
+    }
+}
+
+/// [`super::dot_columns`] 16 columns at a time: accumulator l holds, for each of the 16
+/// columns, the partial sum of the p ≡ l (mod 16) that [`super::dot_fused`] keeps in its
+/// lane l; they are reduced in its pairwise order, then the tail is fused in order.
+///
+/// # Safety
+/// AVX-512F must be present, and the pointers valid for the indices of
+/// [`super::dot_columns`].
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn dot_columns(
+    n: usize,
+    k: usize,
+    w: *const f32,
+    b: *const f32,
+    ldb: usize,
+    c: *mut f32,
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    const L: usize = 16;
+    let full = k / L * L;
+    let mut i0 = 0;
+    while i0 < n {
+        let mask = lanes(n - i0);
+        let column = |p: usize| _mm512_maskz_loadu_ps(mask, b.add(p * ldb + i0));
+        let mut acc = [_mm512_setzero_ps(); L];
+        let mut p = 0;
+        while p < full {
+            for (l, x) in acc.iter_mut().enumerate() {
+                *x = _mm512_fmadd_ps(column(p + l), _mm512_set1_ps(*w.add(p + l)), *x);
+            }
+            p += L;
+        }
+        let mut width = L / 2;
+        while width > 0 {
+            for l in 0..width {
+                acc[l] = _mm512_add_ps(acc[l], acc[l + width]);
+            }
+            width /= 2;
+        }
+        let mut sum = acc[0];
+        while p < k {
+            sum = _mm512_fmadd_ps(column(p), _mm512_set1_ps(*w.add(p)), sum);
+            p += 1;
+        }
+        let v = match init {
+            Init::Zero => sum,
+            Init::Acc => _mm512_add_ps(_mm512_maskz_loadu_ps(mask, c.add(i0)), sum),
+            Init::Bias(bias) => _mm512_add_ps(_mm512_maskz_loadu_ps(mask, bias.as_ptr().add(i0)), sum),
+            Init::RowBias(bias) => _mm512_add_ps(_mm512_set1_ps(*bias.get_unchecked(0)), sum),
+        };
+        let y = match epilogue {
+            Epilogue::None => v,
+            Epilogue::Relu => _mm512_max_ps(v, _mm512_setzero_ps()),
+            Epilogue::Grad(act, a) => grad(act, _mm512_maskz_loadu_ps(mask, a.as_ptr().add(i0)), v),
+        };
+        _mm512_mask_storeu_ps(c.add(i0), mask, y);
+        i0 += L;
     }
 }

@@ -398,6 +398,11 @@ impl Shape<'_> {
                     }
                 }
             }
+            Init::RowBias(bias) => {
+                for (r, row) in acc.iter_mut().enumerate() {
+                    *row = [_mm256_set1_ps(*bias.get_unchecked(i0 + r)); NV];
+                }
+            }
         }
         // Advanced with wrapping_add: after the last p they point past the operands.
         let mut ap = self.a.add(i0 * self.rsa);
@@ -468,8 +473,71 @@ impl Shape<'_> {
             Init::Zero => sum,
             Init::Acc => *self.c.add(at) + sum,
             Init::Bias(bias) => bias[0] + sum,
+            Init::RowBias(bias) => bias[i] + sum,
         };
         *self.c.add(at) = super::apply_epilogue(self.epilogue, v, at);
+    }
+}
+
+/// [`super::dot_columns`] 8 columns at a time: accumulator l holds, for each of the 8
+/// columns, the partial sum of the p ≡ l (mod 16) that [`super::dot_fused`] keeps in its
+/// lane l; they are reduced in its pairwise order, then the tail is fused in order.
+///
+/// # Safety
+/// AVX2 and FMA must be present, and the pointers valid for the indices of
+/// [`super::dot_columns`].
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn dot_columns(
+    n: usize,
+    k: usize,
+    w: *const f32,
+    b: *const f32,
+    ldb: usize,
+    c: *mut f32,
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    const L: usize = super::LANES;
+    let full = k / L * L;
+    let mut i0 = 0;
+    while i0 < n {
+        let valid = (n - i0).min(8);
+        let mask = lane_mask(valid);
+        let load = |at: *const f32| _mm256_maskload_ps(at, mask);
+        let mut acc = [_mm256_setzero_ps(); L];
+        let mut p = 0;
+        while p < full {
+            for (l, x) in acc.iter_mut().enumerate() {
+                *x = _mm256_fmadd_ps(load(b.add((p + l) * ldb + i0)), _mm256_set1_ps(*w.add(p + l)), *x);
+            }
+            p += L;
+        }
+        let mut width = L / 2;
+        while width > 0 {
+            for l in 0..width {
+                acc[l] = _mm256_add_ps(acc[l], acc[l + width]);
+            }
+            width /= 2;
+        }
+        let mut sum = acc[0];
+        while p < k {
+            sum = _mm256_fmadd_ps(load(b.add(p * ldb + i0)), _mm256_set1_ps(*w.add(p)), sum);
+            p += 1;
+        }
+        let v = match init {
+            Init::Zero => sum,
+            Init::Acc => _mm256_add_ps(load(c.add(i0)), sum),
+            Init::Bias(bias) => _mm256_add_ps(load(bias.as_ptr().add(i0)), sum),
+            Init::RowBias(bias) => _mm256_add_ps(_mm256_set1_ps(*bias.get_unchecked(0)), sum),
+        };
+        let y = match epilogue {
+            Epilogue::None => v,
+            Epilogue::Relu => _mm256_max_ps(v, _mm256_setzero_ps()),
+            Epilogue::Grad(act, a) => grad(act, load(a.as_ptr().add(i0)), v),
+        };
+        _mm256_maskstore_ps(c.add(i0), mask, y);
+        i0 += 8;
     }
 }
 

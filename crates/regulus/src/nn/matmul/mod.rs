@@ -20,6 +20,9 @@ pub(crate) enum Init<'a> {
     Acc,
     /// `C = A·B + 1·biasᵀ`: `bias` (length n) added to every row (a layer's forward).
     Bias(&'a [f32]),
+    /// `C = A·B + bias·1ᵀ`: `bias[i]` (length m) added to every element of row i (a
+    /// layer's forward with the batch laid out feature by feature, see [`dot_columns`]).
+    RowBias(&'a [f32]),
 }
 
 /// What happens to each result as it is stored, so that no second pass over C is needed.
@@ -96,6 +99,10 @@ fn gemm_with(
                 Epilogue::Grad(f, act) => Epilogue::Grad(f, &act[r0 * ldc..]),
                 other => other,
             };
+            let init = match init {
+                Init::RowBias(bias) => Init::RowBias(&bias[r0..]),
+                other => other,
+            };
             gemm_on(isa, 1, r1 - r0, n, k, &a[r0 * rsa..], rsa, csa, b, ldb, c, ldc, init, epilogue)
         });
         if split {
@@ -151,8 +158,10 @@ fn gemm_weights_with(
     #[cfg(target_arch = "x86_64")]
     if isa >= Isa::Avx2 && m >= fma::PACK_MIN_ROWS && k > 0 {
         assert!(x.len() >= m * k && w.len() >= n * k && y.len() >= m * n, "gemm_weights: operand too short");
-        if let Init::Bias(bias) = init {
-            assert!(bias.len() >= n, "gemm_weights: bias too short");
+        match init {
+            Init::Bias(bias) => assert!(bias.len() >= n, "gemm_weights: bias too short"),
+            Init::RowBias(bias) => assert!(bias.len() >= m, "gemm_weights: row bias too short"),
+            Init::Zero | Init::Acc => {}
         }
         if let Epilogue::Grad(_, act) = epilogue {
             assert!(act.len() >= m * n, "gemm_weights: activations too short");
@@ -213,8 +222,10 @@ fn gemm_on(
         assert!(a.len() > (m - 1) * rsa + (k - 1) * csa, "gemm: A too short");
         assert!(b.len() >= (k - 1) * ldb + n, "gemm: B too short");
     }
-    if let Init::Bias(bias) = init {
-        assert!(bias.len() >= n, "gemm: bias too short");
+    match init {
+        Init::Bias(bias) => assert!(bias.len() >= n, "gemm: bias too short"),
+        Init::RowBias(bias) => assert!(bias.len() >= m, "gemm: row bias too short"),
+        Init::Zero | Init::Acc => {}
     }
     if let Epilogue::Grad(_, act) = epilogue {
         assert!(act.len() >= c_end, "gemm: activations too short");
@@ -258,6 +269,7 @@ fn gemm_portable(
                 Init::Zero => sum,
                 Init::Acc => c[at] + sum,
                 Init::Bias(bias) => bias[0] + sum,
+                Init::RowBias(bias) => bias[i] + sum,
             };
             c[at] = apply_epilogue(epilogue, v, at);
         }
@@ -273,6 +285,7 @@ fn gemm_portable(
                 Init::Zero => {}
                 Init::Acc => acc[..w].copy_from_slice(row),
                 Init::Bias(bias) => acc[..w].copy_from_slice(&bias[j0..j0 + w]),
+                Init::RowBias(bias) => acc[..w].fill(bias[i]),
             }
             for p in 0..k {
                 let av = a[i * rsa + p * csa];
@@ -298,12 +311,17 @@ fn is_dot_product(n: usize, csa: usize, ldb: usize, k: usize) -> bool {
 /// fused multiply-adds, reduced pairwise (lanes l and l + 8, then + 4, + 2, + 1), then the
 /// tail fused in order.
 fn dot_fused(a: &[f32], b: &[f32]) -> f32 {
+    dot_fused_by(a.len(), |p| a[p], &b[..a.len()])
+}
+
+/// [`dot_fused`] of `a(0), a(1), …` with `b`: for an `a` that is not contiguous.
+#[inline(always)]
+fn dot_fused_by(k: usize, a: impl Fn(usize) -> f32, b: &[f32]) -> f32 {
     let mut acc = [0.0f32; LANES];
-    let mut ac = a.chunks_exact(LANES);
-    let mut bc = b[..a.len()].chunks_exact(LANES);
-    for (x, y) in (&mut ac).zip(&mut bc) {
+    let full = k / LANES * LANES;
+    for p0 in (0..full).step_by(LANES) {
         for l in 0..LANES {
-            acc[l] = x[l].mul_add(y[l], acc[l]);
+            acc[l] = a(p0 + l).mul_add(b[p0 + l], acc[l]);
         }
     }
     let mut width = LANES / 2;
@@ -314,10 +332,85 @@ fn dot_fused(a: &[f32], b: &[f32]) -> f32 {
         width /= 2;
     }
     let mut sum = acc[0];
-    for (x, y) in ac.remainder().iter().zip(bc.remainder()) {
-        sum = x.mul_add(*y, sum);
+    for (p, &bp) in b.iter().enumerate().take(k).skip(full) {
+        sum = a(p).mul_add(bp, sum);
     }
     sum
+}
+
+/// `c[i] = init + Σ_p w_p · B[p, i]` for each of the `n` columns of B (element (p, i) at
+/// `b[p*ldb + i]`), then the epilogue at index i: a one-output layer's forward pass on a
+/// batch laid out feature by feature (column i of B is sample i). Each sum is
+/// [`dot_fused`]'s, as for a one-output layer on a batch in rows, so both layouts give the
+/// same bits. The init is that of a 1 × n product (`RowBias(b)` adds `b[0]`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn dot_columns(
+    n: usize,
+    k: usize,
+    w: &[f32],
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    super::flops::add(n * k);
+    dot_columns_with(isa(), n, k, w, b, ldb, c, init, epilogue)
+}
+
+/// [`dot_columns`] on a given instruction set (which must be available), uncounted.
+#[allow(clippy::too_many_arguments)]
+fn dot_columns_with(
+    isa: Isa,
+    n: usize,
+    k: usize,
+    w: &[f32],
+    b: &[f32],
+    ldb: usize,
+    c: &mut [f32],
+    init: Init<'_>,
+    epilogue: Epilogue<'_>,
+) {
+    if n == 0 {
+        return;
+    }
+    assert!(w.len() >= k && c.len() >= n, "dot_columns: operand too short");
+    if k > 0 {
+        assert!(b.len() >= (k - 1) * ldb + n, "dot_columns: B too short");
+    }
+    match init {
+        Init::Bias(bias) => assert!(bias.len() >= n, "dot_columns: bias too short"),
+        Init::RowBias(bias) => assert!(!bias.is_empty(), "dot_columns: row bias too short"),
+        Init::Zero | Init::Acc => {}
+    }
+    if let Epilogue::Grad(_, act) = epilogue {
+        assert!(act.len() >= n, "dot_columns: activations too short");
+    }
+    assert!(isa.available(), "dot_columns: {isa} is not available on this processor");
+    #[cfg(target_arch = "x86_64")]
+    if isa >= Isa::Avx2 {
+        let (w, b, c) = (w.as_ptr(), b.as_ptr(), c.as_mut_ptr());
+        // SAFETY: the processor has the instruction set (asserted above); the asserts keep
+        // every index inside the slices: w at p, B at p*ldb + i, C, the bias and the
+        // activations at i, for p < k and i < n (masked loads do not touch lanes ≥ n).
+        return unsafe {
+            if isa == Isa::Avx512 {
+                avx512::dot_columns(n, k, w, b, ldb, c, init, epilogue)
+            } else {
+                fma::dot_columns(n, k, w, b, ldb, c, init, epilogue)
+            }
+        };
+    }
+    for i in 0..n {
+        let sum = dot_fused_by(k, |p| b[p * ldb + i], w);
+        let v = match init {
+            Init::Zero => sum,
+            Init::Acc => c[i] + sum,
+            Init::Bias(bias) => bias[i] + sum,
+            Init::RowBias(bias) => bias[0] + sum,
+        };
+        c[i] = apply_epilogue(epilogue, v, i);
+    }
 }
 
 /// The epilogue of one element at index `idx` of C.

@@ -72,9 +72,10 @@ fn gemm_matches_naive_loops_on_every_shape() {
             let ldc = n + 1;
             let c0: Vec<f32> = (0..m * ldc).map(|i| (i as f32 * 0.05).sin()).collect();
             let bias: Vec<f32> = (0..n).map(|j| j as f32 * 0.1 - 0.3).collect();
+            let row_bias: Vec<f32> = (0..m).map(|i| 0.2 - i as f32 * 0.05).collect();
             let act: Vec<f32> = (0..m * ldc).map(|i| (i as f32 * 0.71).sin()).collect();
             let prod = naive(m, k, n, |i, p| a[i * rsa + p * csa], |p, j| b[p * ldb + j]);
-            let inits = [Init::Zero, Init::Acc, Init::Bias(&bias)];
+            let inits = [Init::Zero, Init::Acc, Init::Bias(&bias), Init::RowBias(&row_bias)];
             let epilogues = [
                 Epilogue::None,
                 Epilogue::Relu,
@@ -90,6 +91,7 @@ fn gemm_matches_naive_loops_on_every_shape() {
                                 Init::Zero => 0.0,
                                 Init::Acc => c0[i * ldc + j],
                                 Init::Bias(bias) => bias[j],
+                                Init::RowBias(bias) => bias[i],
                             };
                             want[i * ldc + j] =
                                 apply_epilogue(epilogue, start + prod[i * n + j], i * ldc + j);
@@ -104,6 +106,67 @@ fn gemm_matches_naive_loops_on_every_shape() {
                         gemm_with(isa, m, n, k, &a, rsa, csa, &b, ldb, &mut fast, ldc, init, epilogue);
                         assert_eq!(bits(&fast), bits(&slow), "{isa}: {what}");
                     }
+                }
+            }
+        }
+    }
+}
+
+/// One output per column of B in the dot-product order: close to naive loops, the bits of
+/// the one-column product of each column laid out as a row (the same sums), and the same
+/// bits on every instruction set, for every init and epilogue, with k below, at and past
+/// the 16 partial sums and n past a vector.
+#[test]
+fn dot_columns_give_the_bits_of_one_column_products() {
+    for &(n, k) in &[(1, 1), (5, 0), (16, 16), (17, 37), (40, 300), (64, 15), (33, 64)] {
+        let ldb = n + 3;
+        let w: Vec<f32> = (0..k.max(1)).map(|p| (p as f32 * 0.29).cos()).collect();
+        let b: Vec<f32> = (0..k.max(1) * ldb).map(|i| (i as f32 * 0.37).sin()).collect();
+        let c0: Vec<f32> = (0..n).map(|i| (i as f32 * 0.05).sin()).collect();
+        let bias: Vec<f32> = (0..n).map(|i| i as f32 * 0.1 - 0.3).collect();
+        let act: Vec<f32> = (0..n).map(|i| (i as f32 * 0.71).sin()).collect();
+        let inits = [Init::Zero, Init::Acc, Init::Bias(&bias), Init::RowBias(&bias[..1])];
+        let epilogues = [Epilogue::None, Epilogue::Relu, Epilogue::Grad(Activation::Tanh, &act)];
+        for init in inits {
+            for epilogue in epilogues {
+                let what = format!("n {n} k {k} {init:?} {epilogue:?}");
+                let mut want = c0.clone();
+                for i in 0..n {
+                    let column: Vec<f32> = (0..k).map(|p| b[p * ldb + i]).collect();
+                    let (mut one, at) = ([c0[i]], i);
+                    // Column i as the one row of a one-column product (the dot-product path).
+                    let init_i = match init {
+                        Init::Bias(bias) => Init::Bias(&bias[i..]),
+                        Init::RowBias(bias) => Init::Bias(bias),
+                        other => other,
+                    };
+                    let epilogue_i = match epilogue {
+                        Epilogue::Grad(f, a) => Epilogue::Grad(f, &a[at..]),
+                        other => other,
+                    };
+                    gemm_portable(1, 1, k, &column, k, 1, &w, 1, &mut one, 1, init_i, epilogue_i);
+                    want[i] = one[0];
+                }
+                let naive_sum: Vec<f32> = (0..n)
+                    .map(|i| {
+                        let start = match init {
+                            Init::Zero => 0.0,
+                            Init::Acc => c0[i],
+                            Init::Bias(bias) => bias[i],
+                            Init::RowBias(bias) => bias[0],
+                        };
+                        apply_epilogue(
+                            epilogue,
+                            start + (0..k).map(|p| w[p] * b[p * ldb + i]).sum::<f32>(),
+                            i,
+                        )
+                    })
+                    .collect();
+                close(&want, &naive_sum, &what);
+                for isa in available() {
+                    let mut got = c0.clone();
+                    dot_columns_with(isa, n, k, &w, &b, ldb, &mut got, init, epilogue);
+                    assert_eq!(bits(&got), bits(&want), "{isa}: {what}");
                 }
             }
         }
@@ -283,7 +346,7 @@ fn avx_and_portable_row_kernels_agree_bit_for_bit() {
         let wide = unsafe { avx::dot(&a, &b) };
         assert_eq!(wide.to_bits(), dot(&a, &b).to_bits(), "n = {n}");
     }
-    for (rows, cols) in [(1, 1), (5, 37), (8, 8), (13, 64), (64, 9), (3, 300)] {
+    for (rows, cols) in [(1, 1), (5, 37), (8, 8), (13, 64), (64, 9), (3, 300), (17, 256)] {
         let w: Vec<f32> = (0..rows * cols).map(|i| (i as f32 * 0.13).sin()).collect();
         let x: Vec<f32> = (0..cols).map(|i| (i as f32 * 0.7).cos()).collect();
         let dz: Vec<f32> = (0..rows).map(|i| (i as f32 * 0.3).sin()).collect();
