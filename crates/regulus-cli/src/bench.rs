@@ -1,5 +1,6 @@
 //! `regulus bench [WORKLOAD...]`: this core's FP32 FMA peak, then each workload's training run
-//! and updates alone as time, GFLOP/s of its matrix products and share of that peak.
+//! and updates alone as time, GFLOP/s of its matrix products and share of the peak (the
+//! higher of those measured just before and just after the run).
 
 use anyhow::{bail, Result};
 use regulus::bench::{self, Machine, Measurement};
@@ -50,6 +51,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     eprintln!("machine: {}", machine.describe());
     eprintln!("measuring the FP32 FMA peak (about a second) ...");
     let peak = bench::peak::measure();
+    let mut latest = peak.clone();
     let clock = match (peak.clock_ghz, peak.fma_per_cycle) {
         (Some(ghz), Some(per)) => format!(", clock {ghz:.2} GHz, {per:.2} vector FMAs per cycle"),
         _ => String::new(),
@@ -72,6 +74,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if args.kernels {
         eprintln!("timing the matrix products alone ...");
         kernels = bench::kernels::run(&peak, args.threads);
+        latest = bench::peak::measure();
         if !args.json {
             println!("| layer | batch | product | m × n × k | GFLOP/s | share of peak |\n|---|---|---|---|---|---|");
             for k in &kernels {
@@ -94,21 +97,30 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !args.peak_only {
         if !args.json {
             println!(
-                "| workload | steps | run s | GFLOP | GFLOP/s | share of peak | update calls | their s | GFLOP/s | share |"
+                "| workload | steps | run s | GFLOP | GFLOP/s | peak GFLOP/s | share of peak | update calls | their s | GFLOP/s | share |"
             );
-            println!("|---|---|---|---|---|---|---|---|---|---|");
+            println!("|---|---|---|---|---|---|---|---|---|---|---|");
         }
         for w in &chosen {
             eprintln!("running {} ({}) ...", w.name, w.what);
-            let m = bench::run(w, args.quick, args.threads, &peak)?;
+            let (m, after) = bench::run(w, args.quick, args.threads, &latest)?;
+            latest = after;
+            if m.unsteady() {
+                eprintln!(
+                    "note: the peak moved from {:.1} to {:.1} GFLOP/s during {}: the host changed pace, so its \
+                     shares (of the higher) are less certain; run it again on a quieter machine",
+                    m.peak_before_gflops, m.peak_after_gflops, m.name
+                );
+            }
             if !args.json {
                 println!(
-                    "| {} | {} | {:.2} | {:.1} | {:.1} | {:.0} % | {} | {:.2} | {:.1} | {:.0} % |",
+                    "| {} | {} | {:.2} | {:.1} | {:.1} | {:.1} | {:.0} % | {} | {:.2} | {:.1} | {:.0} % |",
                     m.name,
                     m.steps,
                     m.training.seconds,
                     m.training.flops as f64 * 1e-9,
                     m.training.gflops,
+                    m.peak_gflops,
                     100.0 * m.training.share_of_peak,
                     m.update_calls,
                     m.updates.seconds,

@@ -693,8 +693,16 @@ fn bench_reports_work_time_and_rate_against_the_measured_peak() {
         workloads.iter().map(|w| w["name"].as_str().unwrap()).collect::<Vec<_>>(),
         ["td3-rltools", "ppo"]
     );
+    let mut before = peak_gflops;
     for w in workloads {
         assert!(w["steps"].as_u64().unwrap() >= 1000, "{w}");
+        // Each workload's shares are of the higher of the peaks measured around it.
+        assert_eq!(w["peak_before_gflops"].as_f64().unwrap(), before, "{w}");
+        let after = w["peak_after_gflops"].as_f64().unwrap();
+        assert!(after > 0.1, "{w}");
+        assert_eq!(w["peak_gflops"].as_f64().unwrap(), before.max(after), "{w}");
+        let peak_gflops = before.max(after);
+        before = after;
         for part in ["training", "updates"] {
             let t = &w[part];
             let (flops, secs, gflops) =

@@ -7,6 +7,12 @@
 //!
 //! The share is over the whole run: acting, the env, the replay buffer and the optimizer take
 //! time but count no FLOPs, so it says how much of the run the products' work fills.
+//!
+//! The peak is measured again after each workload, and the workload's shares are of the
+//! higher of the two peaks around it: on a shared host the core's clock and its share of the
+//! physical core move from minute to minute (224–287 GFLOP/s on one Zen 5 host in a day), so
+//! one peak taken at the start would credit a run in a fast minute against a slow one, and
+//! the higher bracket never flatters the run.
 
 pub mod kernels;
 pub mod machine;
@@ -156,15 +162,15 @@ pub struct Timing {
     /// `flops / seconds`, in units of 10⁹.
     pub gflops: f64,
     /// `gflops` as a share of the peak of the cores it ran on (0–1): one core's measured peak
-    /// times the threads the products were split over.
+    /// ([`Measurement::peak_gflops`]) times the threads the products were split over.
     pub share_of_peak: f64,
 }
 
 impl Timing {
-    fn new(seconds: f64, multiply_adds: u64, peak: &Peak, threads: usize) -> Self {
+    fn new(seconds: f64, multiply_adds: u64, peak_gflops: f64, threads: usize) -> Self {
         let flops = 2 * multiply_adds;
         let gflops = flops as f64 / seconds.max(1e-12) * 1e-9;
-        Timing { seconds, flops, gflops, share_of_peak: gflops / (peak.gflops * threads as f64) }
+        Timing { seconds, flops, gflops, share_of_peak: gflops / (peak_gflops * threads as f64) }
     }
 }
 
@@ -191,6 +197,20 @@ pub struct Measurement {
     pub updates: Timing,
     /// The run's last episode return: a check that it trained.
     pub last_return: Option<f64>,
+    /// One core's peak measured just before the run and just after it, GFLOP/s.
+    pub peak_before_gflops: f64,
+    /// See [`Measurement::peak_before_gflops`].
+    pub peak_after_gflops: f64,
+    /// The higher of the two: the peak its shares are of.
+    pub peak_gflops: f64,
+}
+
+impl Measurement {
+    /// Whether the two peaks around the run differ by more than a tenth: the host changed
+    /// pace during it, and its shares are less certain than usual.
+    pub fn unsteady(&self) -> bool {
+        (self.peak_before_gflops - self.peak_after_gflops).abs() > 0.1 * self.peak_gflops
+    }
 }
 
 /// CPU seconds this process's threads have run, summed over `/proc/self/task/*/schedstat`
@@ -205,8 +225,15 @@ fn process_cpu_seconds() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
-/// Runs `workload` (its products split over `threads`) and measures it against `peak`.
-pub fn run(workload: &Workload, quick: bool, threads: usize, peak: &Peak) -> Result<Measurement, TrainError> {
+/// Runs `workload` (its products split over `threads`), measures the peak again after it, and
+/// measures the run against the higher of `before` and that peak, which is returned for the
+/// next workload to start from.
+pub fn run(
+    workload: &Workload,
+    quick: bool,
+    threads: usize,
+    before: &Peak,
+) -> Result<(Measurement, Peak), TrainError> {
     let config = workload.config(quick, threads)?;
     let mut last_return = None;
     let mut progress = |p: &crate::train::Progress| {
@@ -222,16 +249,22 @@ pub fn run(workload: &Workload, quick: bool, threads: usize, peak: &Peak) -> Res
     let seconds = t.elapsed().as_secs_f64();
     let cpu_seconds = process_cpu_seconds().zip(cpu).map(|(b, a)| b - a);
     let work = crate::nn::flops::multiply_adds() - work;
+    let after = peak::measure();
+    let peak_gflops = before.gflops.max(after.gflops);
     let u = summary.update_time;
-    Ok(Measurement {
+    let measurement = Measurement {
         name: workload.name,
         what: workload.what,
         steps: summary.steps,
         threads,
-        training: Timing::new(seconds, work, peak, threads),
+        training: Timing::new(seconds, work, peak_gflops, threads),
         cpu_seconds,
         update_calls: u.calls,
-        updates: Timing::new(u.seconds, u.multiply_adds, peak, threads),
+        updates: Timing::new(u.seconds, u.multiply_adds, peak_gflops, threads),
         last_return,
-    })
+        peak_before_gflops: before.gflops,
+        peak_after_gflops: after.gflops,
+        peak_gflops,
+    };
+    Ok((measurement, after))
 }
