@@ -362,8 +362,7 @@ impl A2c {
         let grad_values = &mut self.grad_values[..m];
         stats.value_loss = mse(values, self.rollout.returns(), None, grad_values) as f64;
         grad_values.iter_mut().for_each(|g| *g *= c.vf_coef as f32);
-        self.critic_grads.fill(0.0);
-        critic.backward(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
+        critic.backward_write(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
 
         // 4. One RMSprop step over all parameters after one norm clip over all of them.
         let norm = clip_grad_norm_many(

@@ -374,8 +374,7 @@ impl OffPolicyAgent for Dqn {
         } else {
             &self.grad_q
         };
-        self.grads.fill(0.0);
-        self.online.backward(&mut self.cache, grad_out, &mut self.grads, None);
+        self.online.backward_write(&mut self.cache, grad_out, &mut self.grads, None);
         let grad_norm = clip_grad_norm(&mut self.grads, self.config.max_grad_norm as f32);
         self.adam.step(self.online.params_mut(), &self.grads);
         // 4. New priorities.

@@ -746,8 +746,7 @@ impl PolicyGradient {
             grad_out,
             &mut self.log_std_grads,
         );
-        self.actor_grads.fill(0.0);
-        nets.actor.backward(&mut self.cache, grad_out, &mut self.actor_grads, None);
+        nets.actor.backward_write(&mut self.cache, grad_out, &mut self.actor_grads, None);
         (loss / m as f64, entropy)
     }
 }

@@ -437,8 +437,7 @@ impl Ppo {
                     grad_out,
                     &mut self.log_std_grads,
                 );
-                self.actor_grads.fill(0.0);
-                nets.actor.backward(&mut self.actor_cache, grad_out, &mut self.actor_grads, None);
+                nets.actor.backward_write(&mut self.actor_cache, grad_out, &mut self.actor_grads, None);
 
                 // Value loss c₁ mse(V(o), R̂).
                 let values = critic.forward(obs, m, &mut self.critic_cache);
@@ -446,8 +445,7 @@ impl Ppo {
                 let grad_values = &mut self.grad_values[..m];
                 let value_loss = mse(values, &self.mb_returns[..m], None, grad_values);
                 grad_values.iter_mut().for_each(|g| *g *= vf_coef);
-                self.critic_grads.fill(0.0);
-                critic.backward(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
+                critic.backward_write(&mut self.critic_cache, grad_values, &mut self.critic_grads, None);
 
                 // One Adam step over all parameters after one norm clip over all of them.
                 let norm = clip_grad_norm_many(

@@ -259,8 +259,7 @@ impl Qac {
         categorical_log_probs(logits, self.n, &mut self.log_probs);
         let log_p = self.log_probs[a];
         categorical_backward(&self.log_probs, self.n, &[a], &[-q_sa], &[], &mut self.grad_out);
-        self.actor_grads.fill(0.0);
-        self.actor.backward(&mut self.actor_cache, &self.grad_out, &mut self.actor_grads, None);
+        self.actor.backward_write(&mut self.actor_cache, &self.grad_out, &mut self.actor_grads, None);
         let actor_norm = self.actor_grads.iter().map(|&g| (g as f64).powi(2)).sum::<f64>().sqrt();
         self.actor_step.step(self.actor.params_mut(), &self.actor_grads);
 
@@ -271,8 +270,7 @@ impl Qac {
         // 7. w ← w + α_w δ ∇_w Q_w(s, a): a step with ∂/∂Q(s, a) = −δ.
         self.grad_out.fill(0.0);
         self.grad_out[a] = -delta;
-        self.critic_grads.fill(0.0);
-        self.critic.backward(&mut self.critic_cache, &self.grad_out, &mut self.critic_grads, None);
+        self.critic.backward_write(&mut self.critic_cache, &self.grad_out, &mut self.critic_grads, None);
         self.critic_step.step(self.critic.params_mut(), &self.critic_grads);
 
         // 8. a ← a′ (s ← s′ is the env's).

@@ -326,8 +326,7 @@ impl Reinforce {
                 if step == 0 {
                     stats.value_loss = loss as f64;
                 }
-                self.critic_grads.fill(0.0);
-                critic.backward(cache, grad_values, &mut self.critic_grads, None);
+                critic.backward_write(cache, grad_values, &mut self.critic_grads, None);
                 adam.step(critic.params_mut(), &self.critic_grads);
             }
         }

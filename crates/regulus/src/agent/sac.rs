@@ -421,8 +421,7 @@ impl OffPolicyAgent for Sac {
             let batch_mean = q.iter().map(|&v| v as f64).sum::<f64>() / b as f64;
             let loss = 0.5 * mse(q, y, None, &mut c.grad_q) as f64;
             c.grad_q.iter_mut().for_each(|g| *g *= 0.5);
-            c.grads.fill(0.0);
-            c.net.backward(&mut c.cache, &c.grad_q, &mut c.grads, None);
+            c.net.backward_write(&mut c.cache, &c.grad_q, &mut c.grads, None);
             // The norm only, for the log (SAC clips nothing).
             let norm_sq = (clip_grad_norm(&mut c.grads, f32::INFINITY) as f64).powi(2);
             c.adam.step(c.net.params_mut(), &c.grads);
@@ -473,8 +472,7 @@ impl OffPolicyAgent for Sac {
         }
         self.grad_log_prob.fill(alpha * inv_b);
         self.head.backward(&self.grad_action, &self.grad_log_prob, &mut self.grad_raw);
-        self.actor_grads.fill(0.0);
-        self.actor.backward(&mut self.actor_cache, &self.grad_raw, &mut self.actor_grads, None);
+        self.actor.backward_write(&mut self.actor_cache, &self.grad_raw, &mut self.actor_grads, None);
         self.actor_adam.step(self.actor.params_mut(), &self.actor_grads);
 
         // 7. Target step.

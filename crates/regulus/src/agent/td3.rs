@@ -636,8 +636,7 @@ impl Td3 {
                 QLoss::Mse => mse(&critic.q, y, weights, &mut critic.grad_q),
                 QLoss::Huber => huber(&critic.q, y, weights, &mut critic.grad_q),
             } as f64;
-            critic.grads.fill(0.0);
-            critic.net.backward(&mut critic.cache, &critic.grad_q, &mut critic.grads, None);
+            critic.net.backward_write(&mut critic.cache, &critic.grad_q, &mut critic.grads, None);
             if wd > 0.0 {
                 for (g, &p) in critic.grads.iter_mut().zip(critic.net.params()) {
                     *g += wd * p;

@@ -534,7 +534,26 @@ impl Mlp {
         grad_input: Option<&mut [f32]>,
     ) {
         assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
-        self.backprop(cache, grad_output, Some(grads), grad_input, true);
+        self.backprop(cache, grad_output, Some((grads, Grads::Add)), grad_input, true);
+    }
+
+    /// Like [`Mlp::backward`], but **writes** dL/dparams into `grads` rather than adding them:
+    /// what an update that starts from zero gradients wants, without zeroing them first (the
+    /// weight gradients' products then start from zero instead of reading the old values).
+    /// The values are those `backward` adds to zeros, except that a gradient of exactly zero
+    /// may come out as −0 where `backward` gives 0 + (−0) = +0, which no optimizer tells apart.
+    ///
+    /// # Panics
+    /// If a buffer has the wrong length or the cache was made for another spec.
+    pub fn backward_write(
+        &self,
+        cache: &mut Cache,
+        grad_output: &[f32],
+        grads: &mut [f32],
+        grad_input: Option<&mut [f32]>,
+    ) {
+        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
+        self.backprop(cache, grad_output, Some((grads, Grads::Write)), grad_input, true);
     }
 
     /// Like [`Mlp::backward`], but only **writes** dL/dinput (`batch × input`) into
@@ -557,7 +576,7 @@ impl Mlp {
     /// If a buffer has the wrong length or the cache was made for another spec.
     pub fn backward_preactivation(&self, cache: &mut Cache, grad_preactivation: &[f32], grads: &mut [f32]) {
         assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
-        self.backprop(cache, grad_preactivation, Some(grads), None, false);
+        self.backprop(cache, grad_preactivation, Some((grads, Grads::Add)), None, false);
     }
 
     /// The output layer's values before its activation, z = W h + b (`batch × output`), of the
@@ -591,7 +610,7 @@ impl Mlp {
         &self,
         cache: &mut Cache,
         grad_output: &[f32],
-        mut grads: Option<&mut [f32]>,
+        mut grads: Option<(&mut [f32], Grads)>,
         mut grad_input: Option<&mut [f32]>,
         through_output_activation: bool,
     ) {
@@ -622,11 +641,17 @@ impl Mlp {
             let x = &acts[l][..batch * input];
             let w = &self.params[layer.weight_offset..layer.bias_offset];
 
-            // dW += δᵀ X, db += Σ_batch δ
-            if let Some(grads) = grads.as_deref_mut() {
+            // dW += δᵀ X, db += Σ_batch δ (or = for Grads::Write)
+            if let Some((grads, mode)) = grads.as_mut() {
+                let write = *mode == Grads::Write;
+                let init = if write { Init::Zero } else { Init::Acc };
                 let (gw, gb) =
                     grads[layer.weight_offset..layer.bias_offset + output].split_at_mut(input * output);
                 if batch < SMALL_BATCH {
+                    if write {
+                        gw.fill(0.0);
+                        gb.fill(0.0);
+                    }
                     for (dzr, xr) in dz.chunks_exact(output).zip(x.chunks_exact(input)) {
                         matmul::outer_acc(dzr, xr, gw, gb);
                     }
@@ -651,10 +676,10 @@ impl Mlp {
                     );
                     for (j, row) in gw.chunks_exact_mut(input).enumerate() {
                         for (p, g) in row.iter_mut().enumerate() {
-                            *g += t[p * output + j];
+                            *g = if write { t[p * output + j] } else { *g + t[p * output + j] };
                         }
                     }
-                    matmul::col_sum_acc(dz, gb);
+                    matmul::col_sum(dz, gb, init);
                 } else {
                     // δᵀ is read in place (element (j, i) at i·out + j): A is only broadcast.
                     matmul::gemm(
@@ -668,10 +693,10 @@ impl Mlp {
                         input,
                         gw,
                         input,
-                        Init::Acc,
+                        init,
                         Epilogue::None,
                     );
-                    matmul::col_sum_acc(dz, gb);
+                    matmul::col_sum(dz, gb, init);
                 }
             }
 
@@ -701,7 +726,13 @@ impl Mlp {
                 let below = &self.layers[l - 1];
                 if let Some(at) = below.norm_offset {
                     let gain = &self.params[at..at + input];
-                    let param_grads = grads.as_deref_mut().map(|g| g[at..at + 2 * input].split_at_mut(input));
+                    let param_grads = grads.as_mut().map(|(g, mode)| {
+                        let g = &mut g[at..at + 2 * input];
+                        if *mode == Grads::Write {
+                            g.fill(0.0);
+                        }
+                        g.split_at_mut(input)
+                    });
                     norm::backward(
                         dx,
                         input,
@@ -715,6 +746,13 @@ impl Mlp {
             }
         }
     }
+}
+
+/// Whether a backward pass adds the parameter gradients to the buffer or writes them.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Grads {
+    Add,
+    Write,
 }
 
 /// What a forward pass keeps for the backward pass: every layer's output (and a copy of the
@@ -894,6 +932,41 @@ mod tests {
                     })
                 };
                 assert_eq!(run(true), run(false), "{spec:?}, batch {batch}");
+            }
+        }
+    }
+
+    /// `backward_write` over gradients full of NaN gives what `backward` adds to zeros, on
+    /// every path of the weight gradients: one row, a few inputs (dWᵀ), one output, the
+    /// blocked product, and normalized layers.
+    #[test]
+    fn backward_write_gives_what_backward_adds_to_zeros() {
+        use Activation::*;
+        let specs = [
+            (4, vec![256, 256], 2, Relu, Identity, false),
+            (3, vec![64, 64], 1, Relu, Identity, false),
+            (17, vec![7], 5, Tanh, Tanh, false),
+            (6, vec![24, 12], 3, Tanh, Identity, true),
+        ];
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
+        for (input, hidden, output, activation, output_activation, layer_norm) in specs {
+            let spec = MlpSpec { input, hidden, output, activation, output_activation, layer_norm };
+            let net = Mlp::new(spec.clone(), &mut rng);
+            for batch in [1, 2, 16, 64] {
+                let x: Vec<f32> = (0..batch * input).map(|i| (i as f32 * 0.29).sin() * 2.0).collect();
+                let dy: Vec<f32> = (0..batch * output).map(|i| (i as f32 * 0.71).cos()).collect();
+                let mut cache = Cache::new(&spec, batch);
+                net.forward(&x, batch, &mut cache);
+                let mut added = vec![0.0; net.num_params()];
+                net.backward(&mut cache, &dy, &mut added, None);
+                let mut written = vec![f32::NAN; net.num_params()];
+                let mut gi = vec![0.0; batch * input];
+                net.backward_write(&mut cache, &dy, &mut written, Some(&mut gi));
+                assert!(added.iter().any(|&g| g != 0.0), "{spec:?}, batch {batch}");
+                assert_eq!(written, added, "{spec:?}, batch {batch}");
+                // A second pass writes the same values again rather than adding to them.
+                net.backward_write(&mut cache, &dy, &mut written, None);
+                assert_eq!(written, added, "{spec:?}, batch {batch}: a second pass");
             }
         }
     }

@@ -86,8 +86,14 @@ pub(super) unsafe fn matvec(w: &[f32], x: &[f32], bias: &[f32], y: &mut [f32]) {
 #[target_feature(enable = "avx")]
 #[inline]
 unsafe fn finish(lo: __m256, hi: __m256, a_tail: &[f32], b_tail: &[f32]) -> f32 {
-    // Lanes l and l + 8, then l + 4, l + 2, l + 1: the portable reduction's order.
-    let s8 = _mm256_add_ps(lo, hi);
+    // Lanes l and l + 8, then (in `finish8`) l + 4, l + 2, l + 1: the portable reduction's order.
+    finish8(_mm256_add_ps(lo, hi), a_tail, b_tail)
+}
+
+/// [`finish`] from the sums of lanes l and l + 8.
+#[target_feature(enable = "avx")]
+#[inline]
+pub(super) unsafe fn finish8(s8: __m256, a_tail: &[f32], b_tail: &[f32]) -> f32 {
     let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
     let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
     let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));

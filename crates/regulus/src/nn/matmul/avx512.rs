@@ -223,3 +223,39 @@ pub(super) unsafe fn dot_columns(
         i0 += L;
     }
 }
+
+/// `y = W x + bias` on 512-bit vectors, eight rows at a time: one vector holds the two 256-bit
+/// partial sums of [`super::avx::matvec`] side by side (lanes 0–7 and 8–15 of each 16 columns),
+/// so every row gets the same bits with half the instructions; the rows left over go to the
+/// 256-bit loop.
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn matvec(w: &[f32], x: &[f32], bias: &[f32], y: &mut [f32]) {
+    const ROWS: usize = 8;
+    let n = x.len();
+    let rows = y.len().min(bias.len()).min(w.len().checked_div(n).unwrap_or(usize::MAX));
+    let full = n / 16 * 16;
+    let (pw, px) = (w.as_ptr(), x.as_ptr());
+    let mut r0 = 0;
+    while r0 + ROWS <= rows {
+        let mut acc = [_mm512_setzero_ps(); ROWS];
+        let mut i = 0;
+        while i < full {
+            // SAFETY (all loads): i + 16 <= full <= n, and row r0 + r < rows is inside w.
+            let xv = _mm512_loadu_ps(px.add(i));
+            for (r, a) in acc.iter_mut().enumerate() {
+                *a = _mm512_add_ps(*a, _mm512_mul_ps(_mm512_loadu_ps(pw.add((r0 + r) * n + i)), xv));
+            }
+            i += 16;
+        }
+        for (r, a) in acc.iter().enumerate() {
+            let lo = _mm512_castps512_ps256(*a);
+            let hi = _mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(_mm512_castps_pd(*a)));
+            let row = &w[(r0 + r) * n..(r0 + r + 1) * n];
+            y[r0 + r] = bias[r0 + r] + super::avx::finish8(_mm256_add_ps(lo, hi), &row[full..], &x[full..]);
+        }
+        r0 += ROWS;
+    }
+    if r0 < rows {
+        super::avx::matvec(&w[r0 * n..], x, &bias[r0..], &mut y[r0..]);
+    }
+}

@@ -505,9 +505,11 @@ pub(crate) fn matvec(w: &[f32], x: &[f32], bias: &[f32], y: &mut [f32]) {
     assert!(w.len() >= n * y.len() && bias.len() >= y.len(), "matvec: operand too short");
     super::flops::add(n * y.len());
     #[cfg(target_arch = "x86_64")]
-    if has_avx() {
-        // SAFETY: the processor has AVX, checked just above.
-        return unsafe { avx::matvec(w, x, bias, y) };
+    match isa() {
+        // SAFETY: the processor has the instruction set (`isa` checked).
+        Isa::Avx512 => return unsafe { avx512::matvec(w, x, bias, y) },
+        Isa::Avx2 => return unsafe { avx::matvec(w, x, bias, y) },
+        Isa::Portable => {}
     }
     matvec_portable(w, x, bias, y)
 }
@@ -559,15 +561,16 @@ fn vecmat_portable(dz: &[f32], w: &[f32], dx: &mut [f32]) {
     }
 }
 
-/// `db += Σ_rows dz`, where `dz` is `rows × db.len()` row-major (rows ≥ 1).
+/// `db += Σ_rows dz` (`init` = `Init::Acc`) or `db = Σ_rows dz` (`Init::Zero`), where `dz`
+/// is `rows × db.len()` row-major (rows ≥ 1).
 ///
 /// A product with a one-element A of stride 0 (a row of ones): the sums stay in registers
 /// across the rows, where a loop of vector additions into `db` waited on its own stores.
 /// Multiplying by 1 is exact, so each sum is the plain sum in row order.
-pub(crate) fn col_sum_acc(dz: &[f32], db: &mut [f32]) {
+pub(crate) fn col_sum(dz: &[f32], db: &mut [f32], init: Init<'_>) {
     let n = db.len();
     let rows = dz.len() / n;
-    gemm_uncounted(1, n, rows, &[1.0], 0, 0, dz, n, db, n, Init::Acc, Epilogue::None);
+    gemm_uncounted(1, n, rows, &[1.0], 0, 0, dz, n, db, n, init, Epilogue::None);
 }
 
 /// Lanes of one 256-bit vector of f32: products with fewer output columns than this fill a

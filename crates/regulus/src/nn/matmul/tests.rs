@@ -346,7 +346,7 @@ fn avx_and_portable_row_kernels_agree_bit_for_bit() {
         let wide = unsafe { avx::dot(&a, &b) };
         assert_eq!(wide.to_bits(), dot(&a, &b).to_bits(), "n = {n}");
     }
-    for (rows, cols) in [(1, 1), (5, 37), (8, 8), (13, 64), (64, 9), (3, 300), (17, 256)] {
+    for (rows, cols) in [(1, 1), (5, 37), (8, 8), (13, 64), (64, 9), (3, 300), (17, 256), (25, 48)] {
         let w: Vec<f32> = (0..rows * cols).map(|i| (i as f32 * 0.13).sin()).collect();
         let x: Vec<f32> = (0..cols).map(|i| (i as f32 * 0.7).cos()).collect();
         let dz: Vec<f32> = (0..rows).map(|i| (i as f32 * 0.3).sin()).collect();
@@ -356,6 +356,11 @@ fn avx_and_portable_row_kernels_agree_bit_for_bit() {
         unsafe { avx::matvec(&w, &x, &bias, &mut y1) };
         matvec_portable(&w, &x, &bias, &mut y2);
         assert_eq!(bits(&y1), bits(&y2), "matvec {what}");
+        if Isa::Avx512.available() {
+            let mut y3 = vec![0.0; rows];
+            unsafe { avx512::matvec(&w, &x, &bias, &mut y3) };
+            assert_eq!(bits(&y3), bits(&y2), "512-bit matvec {what}");
+        }
         let (mut d1, mut d2) = (vec![f32::NAN; cols], vec![f32::NAN; cols]);
         unsafe { avx::vecmat(&dz, &w, &mut d1) };
         vecmat_portable(&dz, &w, &mut d2);
