@@ -43,7 +43,7 @@
 //! ```
 //! and `frame_stack = k` (a top-level key) makes the observation the last k of them;
 //! `shield = { kind = "cbf" | "lqr", ... }` puts a safety filter on the actions
-//! ([`ShieldConfig`](crate::control::safety::ShieldConfig)).
+//! ([`crate::control::safety::ShieldConfig`]).
 
 use super::gym::{CartPoleV1, PendulumV1};
 use super::measurement::MeasurementConfig;

@@ -4,7 +4,7 @@
 //! never an element.
 //!
 //! Only real products count. The bias gradient's column sums go through the product kernel
-//! with a row of ones ([`super::matmul`]'s `col_sum`); those multiplications by 1 are
+//! with a row of ones (the matrix products' `col_sum`); those multiplications by 1 are
 //! additions and are left out.
 
 use std::cell::Cell;

@@ -1,7 +1,7 @@
 //! Large matrix products split over threads, opt-in per run (`loop.threads`).
 //!
 //! Every element of a product is one chain of multiply-adds over the inner dimension, whichever
-//! thread computes it ([`super::matmul`]), so a product split by its result's columns (the
+//! thread computes it (the kernels of `nn::matmul`), so a product split by its result's columns (the
 //! panels of a packed product) or rows gives the same bits as unsplit: a run's results do not
 //! depend on its thread count, and need no reduction. That is stronger than a fixed partition
 //! of the batch with an ordered reduction, whose sums change with the partition.
@@ -9,11 +9,11 @@
 //! The count is a property of the calling thread, set for the length of a closure by
 //! [`with_threads`]: the training loop sets it for its run, and the threads that compute the
 //! pieces leave it at 1, so a piece never splits again. One piece runs on the calling thread
-//! and the others on a [`Team`] of one thread fewer, kept for the process.
+//! and the others on a `Team` of one thread fewer, kept for the process.
 //!
 //! An update is dozens of products a few hundred microseconds each, with a little serial
 //! work between them. A worker that went to sleep after each takes tens of microseconds to
-//! wake, so the team's workers spin for a while ([`SPIN`]) before they sleep, as OpenMP's
+//! wake, so the team's workers spin for a while (`SPIN`) before they sleep, as OpenMP's
 //! active wait does: a run that asked for N threads keeps N cores busy while it updates.
 
 use std::cell::{Cell, UnsafeCell};
