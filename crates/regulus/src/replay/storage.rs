@@ -183,13 +183,43 @@ impl Storage {
     }
 
     /// Fills every row of `batch` with a slot drawn uniformly with replacement, weight 1.
+    ///
+    /// The slots are drawn first (in the same order, so the same ones) and their rows asked
+    /// of memory before any is copied: a buffer of 50k CartPole transitions is 2 MB, beyond
+    /// L2, and copying row by row waited on each row's cache misses in turn.
     pub(crate) fn sample_uniform(&self, rng: &mut Pcg64Mcg, batch: &mut Batch) {
         self.check_sample(batch);
         for k in 0..batch.batch_size() {
             let i = rng.random_range(0..self.len);
-            self.copy_to(i, batch, k);
+            batch.indices[k] = i;
+            self.prefetch(i);
+        }
+        for k in 0..batch.batch_size() {
+            self.copy_to(batch.indices[k], batch, k);
         }
         batch.weights.fill(1.0);
+    }
+
+    /// Asks for slot `i`'s rows to be brought into the cache (a hint: nothing is read).
+    fn prefetch(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let (od, ad) = (self.obs_dim, self.act_dim);
+            let rows = [
+                self.obs[i * od..].as_ptr(),
+                self.next_obs[i * od..].as_ptr(),
+                self.actions[i * ad..].as_ptr(),
+                self.rewards[i..].as_ptr(),
+                self.terminated[i..].as_ptr(),
+            ];
+            for row in rows {
+                // SAFETY: a prefetch reads nothing and cannot fault; SSE is part of x86-64.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(row.cast::<i8>()) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = i;
     }
 
     /// Panics with a clear message unless a draw is possible into `batch`.
