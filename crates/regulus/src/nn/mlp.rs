@@ -533,7 +533,6 @@ impl Mlp {
         grads: &mut [f32],
         grad_input: Option<&mut [f32]>,
     ) {
-        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
         self.backprop(cache, grad_output, Some((grads, Grads::Add)), grad_input, true);
     }
 
@@ -552,7 +551,6 @@ impl Mlp {
         grads: &mut [f32],
         grad_input: Option<&mut [f32]>,
     ) {
-        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
         self.backprop(cache, grad_output, Some((grads, Grads::Write)), grad_input, true);
     }
 
@@ -575,7 +573,6 @@ impl Mlp {
     /// # Panics
     /// If a buffer has the wrong length or the cache was made for another spec.
     pub fn backward_preactivation(&self, cache: &mut Cache, grad_preactivation: &[f32], grads: &mut [f32]) {
-        assert_eq!(grads.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
         self.backprop(cache, grad_preactivation, Some((grads, Grads::Add)), None, false);
     }
 
@@ -614,6 +611,9 @@ impl Mlp {
         mut grad_input: Option<&mut [f32]>,
         through_output_activation: bool,
     ) {
+        if let Some((g, _)) = &grads {
+            assert_eq!(g.len(), self.params.len(), "Mlp::backward: grads length is not num_params");
+        }
         let batch = cache.batch;
         assert!(cache.matches(&self.layers), "Mlp::backward: the cache was made for another network shape");
         assert_eq!(
