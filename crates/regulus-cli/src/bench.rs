@@ -27,7 +27,8 @@ pub struct BenchArgs {
     threads: usize,
     /// With --threads N above 1: train each workload at one thread and at N side by side in
     /// one process, taking turns episode by episode, and report the speed-up (the host's
-    /// changes of pace then fall on both alike).
+    /// changes of pace then fall on both alike), against the ceiling of N one-thread copies
+    /// computing at the same time in a third turn.
     #[arg(long)]
     speedup: bool,
     /// Print JSON alone on stdout (progress on stderr).
@@ -109,10 +110,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if args.speedup {
         if !args.json {
             println!(
-                "| workload | steps | 1 thread s | {n} threads s | speed-up | by fifth of the run | turns | same results |",
+                "| workload | steps | 1 thread s | {n} threads s | speed-up | by fifth of the run | {n} copies: ceiling | balanced | share of it | turns | same results |",
                 n = args.threads
             );
-            println!("|---|---|---|---|---|---|---|---|");
+            println!("|---|---|---|---|---|---|---|---|---|---|---|");
         }
         for w in &chosen {
             eprintln!("running {} ({}) at 1 and {} threads, taking turns ...", w.name, w.what, args.threads);
@@ -125,10 +126,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     pair.threads.peak_before_gflops, pair.threads.peak_after_gflops, w.name
                 );
             }
-            if !pair.same_results {
+            if !pair.same_results || !pair.ceiling.same_results {
                 bail!(
-                    "{}: the runs at 1 and {} threads did not end alike (turns, work or last return); \
-                     a run's results must not depend on its thread count",
+                    "{}: the runs at 1 and {} threads (and the one-thread copies) did not end alike (turns, \
+                     work or last return); a run's results must not depend on its thread count",
                     w.name,
                     args.threads
                 );
@@ -136,13 +137,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             if !args.json {
                 let fifths: Vec<String> = pair.speedup_by_fifth.iter().map(|r| format!("{r:.2}")).collect();
                 println!(
-                    "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {} | {} |",
+                    "| {} | {} | {:.2} | {:.2} | {:.2}× | {} | {:.2}× | {:.2}× | {:.0} % | {} | {} |",
                     w.name,
                     pair.threads.steps,
                     pair.one_thread.training.seconds,
                     pair.threads.training.seconds,
                     pair.speedup,
                     fifths.join(", "),
+                    pair.ceiling.speedup,
+                    pair.ceiling.balanced,
+                    100.0 * pair.ceiling.share,
                     pair.turns,
                     if pair.same_results { "yes" } else { "no" }
                 );

@@ -721,8 +721,8 @@ fn bench_reports_work_time_and_rate_against_the_measured_peak() {
 }
 
 /// `regulus bench --speedup`: one workload at one thread and at two, taking turns, ending
-/// alike (same turns, work and last return), with the speed-up their times give; and a clear
-/// error where there is nothing to compare.
+/// alike (same turns, work and last return), with the speed-up their times give and the
+/// ceiling of two copies; and a clear error where there is nothing to compare.
 #[test]
 fn bench_speedup_compares_one_thread_with_n_in_one_process() {
     let out = regulus(&["bench", "--quick", "--threads", "2", "--speedup", "td3-rltools", "--json"]);
@@ -741,6 +741,13 @@ fn bench_speedup_compares_one_thread_with_n_in_one_process() {
     let ratio = one["training"]["seconds"].as_f64().unwrap() / two["training"]["seconds"].as_f64().unwrap();
     assert!((p["speedup"].as_f64().unwrap() - ratio).abs() < 1e-9, "{p}");
     assert_eq!(p["speedup_by_fifth"].as_array().unwrap().len(), 5, "{p}");
+    // Two one-thread copies computing together: the host's ceiling, with the split run's
+    // share of it.
+    let c = &p["ceiling"];
+    assert_eq!((c["copies"].as_u64(), &c["same_results"]), (Some(2), &serde_json::json!(true)), "{c}");
+    let (fixed, balanced) = (c["speedup"].as_f64().unwrap(), c["balanced"].as_f64().unwrap());
+    assert!(fixed > 0.0 && fixed <= balanced + 1e-9, "{c}");
+    assert!((c["share"].as_f64().unwrap() - p["speedup"].as_f64().unwrap() / balanced).abs() < 1e-9, "{c}");
 
     for (args, says) in [
         (&["bench", "--speedup", "td3-rltools"][..], "--threads 2"),

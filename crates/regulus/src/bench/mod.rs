@@ -29,7 +29,7 @@ use std::time::Instant;
 
 pub use machine::Machine;
 pub use peak::Peak;
-pub use side_by_side::SideBySide;
+pub use side_by_side::{Ceiling, SideBySide};
 
 /// One workload: a training config and how many updates to time alone afterwards.
 #[derive(Debug, Clone)]
