@@ -192,6 +192,14 @@ fn actor_spec(obs_dim: usize, act_dim: usize, hidden: &[usize]) -> MlpSpec {
     }
 }
 
+/// One of the actor's two passes of an update, which run side by side.
+enum ActorPass<'a> {
+    /// On o, keeping what the policy step's backward pass needs.
+    Train(&'a mut Cache),
+    /// On o′, for the soft Q targets.
+    Next(&'a mut [f32]),
+}
+
 fn critic_spec(obs_dim: usize, act_dim: usize, hidden: &[usize]) -> MlpSpec {
     MlpSpec {
         input: obs_dim + act_dim,
@@ -379,9 +387,19 @@ impl OffPolicyAgent for Sac {
         }
 
         // 2. ã ~ π(·|o) by reparameterization, and log π(ã|o); the actor's cache and the
-        //    head keep what the policy step's backward pass needs.
-        let raw = self.actor.forward(&self.batch.obs, b, &mut self.actor_cache);
-        self.head.sample(raw, b, &mut self.rng);
+        //    head keep what the policy step's backward pass needs. The actor's pass on o′ for
+        //    step 4 does not depend on steps 2–3, so the two passes run side by side with
+        //    `loop.threads` (each whole on its thread: their thin layers and output halve too);
+        //    the heads draw their noise after, in the order one thread would.
+        let (actor, obs, next_obs) = (&self.actor, &self.batch.obs, &self.batch.next_obs);
+        let mut passes = [ActorPass::Train(&mut self.actor_cache), ActorPass::Next(&mut self.next_raw)];
+        for_each_mut(&mut passes, |_, pass| match pass {
+            ActorPass::Train(cache) => {
+                actor.forward(obs, b, cache);
+            }
+            ActorPass::Next(out) => actor.predict(next_obs, b, out),
+        });
+        self.head.sample(self.actor_cache.output(), b, &mut self.rng);
 
         // 3. Temperature step: ∂J(α)/∂log α = −mean(log π + H̄). The losses below use α from
         //    before this step (as SB3 does).
@@ -398,8 +416,8 @@ impl OffPolicyAgent for Sac {
             }
         };
 
-        // 4. Soft Q targets from the target critics, with ã′ ~ π(·|o′) from the current actor.
-        self.actor.predict(&self.batch.next_obs, b, &mut self.next_raw);
+        // 4. Soft Q targets from the target critics, with ã′ ~ π(·|o′) from the current actor
+        //    (its pass on o′ made in step 2).
         let (next_a, next_logp) = self.next_head.sample(&self.next_raw, b, &mut self.rng);
         critic_input(&mut self.q_in, &self.batch.next_obs, next_a, od, ad);
         // The twin critics' work runs side by side with `loop.threads` (`for_each_mut`); what
