@@ -21,6 +21,7 @@
 //! times as long per element as over normal ones. Such a moment moves no parameter: with
 //! ε = 10⁻⁸ its step is under 1.2 × 10⁻³⁰ times the step size lr / (1 − β₁ᵗ).
 
+use super::parallel::{for_each_run, Disjoint};
 use serde::{Deserialize, Serialize};
 
 /// Adam's hyperparameters; every field has PyTorch's default.
@@ -113,21 +114,12 @@ impl Adam {
         // Over threads, a large vector is cut into runs handed out to the next thread free.
         // Each element's update is its own, so the bits are those of one pass; a thread's
         // share of the gradient may sit in its own cache, written by a split backward pass.
-        if n >= SPLIT_MIN && super::parallel::threads() > 1 {
-            let run = n.div_ceil(super::parallel::threads() * 4).next_multiple_of(16);
-            let (p, mm, vv) = (Shared(params.as_mut_ptr()), Shared(m.as_mut_ptr()), Shared(v.as_mut_ptr()));
-            let split = super::parallel::for_each_index(n.div_ceil(run), |i| {
-                let (from, to) = (i * run, ((i + 1) * run).min(n));
-                let (p, mm, vv) = (&p, &mm, &vv);
-                // SAFETY: from..to lies within the n elements of each slice, and the runs are
-                // disjoint, each taken once (`for_each_index`).
-                let (p, m, v) = unsafe {
-                    (
-                        std::slice::from_raw_parts_mut(p.0.add(from), to - from),
-                        std::slice::from_raw_parts_mut(mm.0.add(from), to - from),
-                        std::slice::from_raw_parts_mut(vv.0.add(from), to - from),
-                    )
-                };
+        {
+            let (p, mm, vv) = (Disjoint::new(params), Disjoint::new(m), Disjoint::new(v));
+            let split = for_each_run(n, |from, to| {
+                // SAFETY: the runs are disjoint, each taken once.
+                let (p, m, v) =
+                    unsafe { (p.part(from, to - from), mm.part(from, to - from), vv.part(from, to - from)) };
                 step_on(&c, p, &grads[from..to], m, v);
             });
             if split {
@@ -167,15 +159,6 @@ impl Adam {
         &self.moments[self.v_at..]
     }
 }
-
-/// Parameters from which a step is split over the run's threads: 32 Ki of them, 128 KiB in
-/// each of the four vectors, are some microseconds of work.
-const SPLIT_MIN: usize = 1 << 15;
-
-/// A vector the runs of a split step share; each writes its own elements.
-struct Shared(*mut f32);
-// SAFETY: the runs are disjoint, and `for_each_index` returns after every one.
-unsafe impl Sync for Shared {}
 
 /// One step over equal-length slices, on the widest instruction set the processor has.
 fn step_on(c: &Coefficients, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32]) {
@@ -327,7 +310,7 @@ mod tests {
     #[test]
     fn a_step_split_over_threads_gives_the_bits_of_one_pass() {
         // Above the split's threshold, of a length no run divides evenly.
-        let n = SPLIT_MIN * 3 + 7;
+        let n = crate::nn::parallel::ELEMENTWISE_MIN * 3 + 7;
         let run = |threads: usize| {
             crate::nn::parallel::with_threads(threads, || {
                 let mut adam = Adam::new(n, AdamConfig::default());

@@ -109,13 +109,11 @@ pub(crate) fn layer_forward(
     // of work for the threads to meet over.
     if output > 1 && output * input * batch >= parallel::MIN_WORK && parallel::threads() > 1 {
         let list: Vec<(usize, usize)> = panels(batch).collect();
-        let out = SharedOut(yt.as_mut_ptr());
+        let out = parallel::Disjoint::new(yt);
         let split = parallel::for_each_index(list.len(), |i| {
             let (s, width) = list[i];
-            let out = &out;
-            // SAFETY: within `yt` (asserted above: the panels cover the batch), and each
-            // panel's outputs are one piece's, taken once.
-            let y = unsafe { std::slice::from_raw_parts_mut(out.0.add(s * output), width * output) };
+            // SAFETY: each panel's outputs are one piece's, taken once.
+            let y = unsafe { out.part(s * output, width * output) };
             panel_forward(w, bias, input, output, &xt[s * input..(s + width) * input], width, y, epilogue);
         });
         if split {
@@ -128,11 +126,6 @@ pub(crate) fn layer_forward(
         panel_forward(w, bias, input, output, x, width, y, epilogue);
     }
 }
-
-/// The outputs of [`layer_forward`] as a pointer its pieces share; each writes its own panels.
-struct SharedOut(*mut f32);
-// SAFETY: the pieces write disjoint panels, and `for_each_index` returns after every piece.
-unsafe impl Sync for SharedOut {}
 
 /// [`layer_forward`] on one panel of `width` samples.
 #[allow(clippy::too_many_arguments)]

@@ -17,6 +17,7 @@
 //! active wait does: a run that asked for N threads keeps N cores busy while it updates.
 
 use std::cell::{Cell, UnsafeCell};
+use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, OnceLock};
 use std::time::{Duration, Instant};
@@ -213,10 +214,35 @@ pub(crate) fn team(threads: usize) -> Option<Arc<Team>> {
     Some(started)
 }
 
-/// C's rows as a pointer the bands share; each writes its own rows.
-struct Rows(*mut f32, usize);
-// SAFETY: the bands' row ranges are disjoint, and the caller waits for all of them.
-unsafe impl Sync for Rows {}
+/// A slice the pieces of one job share, each writing its own elements: the rows of a split
+/// product, the panels of a layer, the runs of an Adam step. It holds the slice's borrow for
+/// as long as the pieces run.
+pub(crate) struct Disjoint<'a> {
+    ptr: *mut f32,
+    len: usize,
+    _slice: PhantomData<&'a mut [f32]>,
+}
+
+// SAFETY: the pieces take disjoint parts (the contract of `part`), and the job that shares it
+// returns only after every piece.
+unsafe impl Sync for Disjoint<'_> {}
+
+impl<'a> Disjoint<'a> {
+    pub(crate) fn new(slice: &'a mut [f32]) -> Self {
+        Disjoint { ptr: slice.as_mut_ptr(), len: slice.len(), _slice: PhantomData }
+    }
+
+    /// Elements `from..from + len` of the slice.
+    ///
+    /// # Safety
+    /// No two parts in use at the same time may overlap.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn part(&self, from: usize, len: usize) -> &mut [f32] {
+        assert!(from + len <= self.len, "a part beyond the shared slice");
+        // SAFETY: within the slice (asserted), which this borrows; disjoint by the contract.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(from), len) }
+    }
+}
 
 /// Bands of rows per thread that a split product is cut into. Each thread takes the next
 /// band as it finishes one, so a thread on a slower core (the two cores of one shared host
@@ -237,15 +263,14 @@ pub(crate) fn split_rows(
     piece: impl Fn(usize, usize, &mut [f32]) + Sync,
 ) -> bool {
     let bands = row_pieces(m, threads() * BANDS_PER_THREAD, block);
-    let rows = Rows(c.as_mut_ptr(), c.len());
+    let len = c.len();
+    let rows = Disjoint::new(c);
     for_each_index(bands.len(), |i| {
         let (r0, r1) = bands[i];
-        let rows = &rows;
-        let from = (r0 * ldc).min(rows.1);
-        let to = if r1 < m { (r1 * ldc).min(rows.1) } else { rows.1 };
-        // SAFETY: within `c`; the bands' ranges are disjoint, and each is taken once.
-        let mine = unsafe { std::slice::from_raw_parts_mut(rows.0.add(from), to - from) };
-        piece(r0, r1, mine);
+        let from = (r0 * ldc).min(len);
+        let to = if r1 < m { (r1 * ldc).min(len) } else { len };
+        // SAFETY: the bands' ranges are disjoint, and each is taken once.
+        piece(r0, r1, unsafe { rows.part(from, to - from) });
     })
 }
 
@@ -280,6 +305,25 @@ pub(crate) fn for_each_index(count: usize, piece: impl Fn(usize) + Sync) -> bool
             piece(i);
         })
     })
+}
+
+/// Elements from which an elementwise pass (an Adam step, a soft target update) is split
+/// over the run's threads: 32 Ki of them, 128 KiB of each vector, are some microseconds of
+/// work.
+pub(crate) const ELEMENTWISE_MIN: usize = 1 << 15;
+
+/// Runs `piece(from, to)` over runs of `0..n`, `RUNS_PER_THREAD` per thread of this thread's
+/// count (multiples of 16 elements, a 512-bit vector), each taken by the next thread free;
+/// `false` (nothing run) below [`ELEMENTWISE_MIN`], with one thread, or with no team free.
+/// For elementwise passes, whose elements are each their own: the bits are those of one pass.
+pub(crate) fn for_each_run(n: usize, piece: impl Fn(usize, usize) + Sync) -> bool {
+    const RUNS_PER_THREAD: usize = 4;
+    let threads = threads();
+    if n < ELEMENTWISE_MIN || threads < 2 {
+        return false;
+    }
+    let run = n.div_ceil(threads * RUNS_PER_THREAD).next_multiple_of(16);
+    for_each_index(n.div_ceil(run), |i| piece(i * run, ((i + 1) * run).min(n)))
 }
 
 /// Runs `f(i, &mut items[i])` for every item, the items shared out over this thread's count

@@ -1,6 +1,8 @@
 //! What changes a parameter or gradient vector besides the optimizer: gradient-norm clipping
 //! and Polyak (soft target) averaging.
 
+use super::parallel::{for_each_run, Disjoint};
+
 /// Floats per block of [`sum_sq`], and lanes and chains within one.
 const BLOCK: usize = 256;
 const LANES: usize = 16;
@@ -147,14 +149,50 @@ pub fn clip_grad_norm_many(groups: &mut [&mut [f32]], max_norm: f32) -> f32 {
 pub fn polyak_update(target: &mut [f32], source: &[f32], tau: f32) {
     assert_eq!(target.len(), source.len(), "polyak_update: target and source differ in length");
     let keep = 1.0 - tau;
-    for (t, &s) in target.iter_mut().zip(source) {
-        *t = *t * keep + s * tau;
+    let blend = |target: &mut [f32], source: &[f32]| {
+        for (t, &s) in target.iter_mut().zip(source) {
+            *t = *t * keep + s * tau;
+        }
+    };
+    // Over threads, a large network's runs go to the next thread free; each element's blend
+    // is its own, so the bits are those of one pass.
+    {
+        let shared = Disjoint::new(target);
+        // SAFETY: the runs are disjoint, each taken once.
+        if for_each_run(source.len(), |from, to| {
+            blend(unsafe { shared.part(from, to - from) }, &source[from..to])
+        }) {
+            return;
+        }
     }
+    blend(target, source);
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_soft_update_split_over_threads_gives_the_bits_of_one_pass() {
+        // Above the split's threshold, of a length no run divides evenly.
+        let n = crate::nn::parallel::ELEMENTWISE_MIN * 3 + 7;
+        let source: Vec<f32> = (0..n).map(|i| (i as f32 * 0.37).sin()).collect();
+        let run = |threads: usize| {
+            crate::nn::parallel::with_threads(threads, || {
+                let mut target: Vec<f32> = (0..n).map(|i| (i as f32 * 0.11).cos()).collect();
+                polyak_update(&mut target, &source, 0.005);
+                target
+            })
+        };
+        let one = run(1);
+        assert!(one[n - 1] != (((n - 1) as f32) * 0.11).cos(), "the last element is blended");
+        for threads in [2, 3] {
+            assert!(
+                run(threads).iter().map(|x| x.to_bits()).eq(one.iter().map(|x| x.to_bits())),
+                "{threads} threads"
+            );
+        }
+    }
 
     /// The 512- and 256-bit sums give the plain loops' bits, with and without a tail past the
     /// blocks.
