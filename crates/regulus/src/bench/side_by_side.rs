@@ -13,8 +13,9 @@
 //! A third side in the rotation measures what N cores of the host give at all: N copies of the
 //! one-thread run, computing at the same time, each on its own thread. Cores that share a
 //! cache, a memory bus or a physical core with another tenant run slower together than alone,
-//! so no split of one run over N threads can beat N × (one alone) ÷ (the copies together): that
-//! is the ceiling a speed-up is read against, as a run's GFLOP/s is read against the FMA peak.
+//! and N × (one alone) ÷ (the copies together) is the ceiling a speed-up is read against, as a
+//! run's GFLOP/s is read against the FMA peak. (The copies hold N working sets where a split
+//! run holds one, so where a shared cache is what binds, a split may come out above it.)
 
 use super::{peak, Measurement, Peak, Timing, Workload};
 use crate::train::run::{train_in_memory, InMemoryRun};
@@ -51,10 +52,10 @@ pub struct Ceiling {
     /// Copies (N).
     pub copies: usize,
     /// N × the one-thread run's seconds over the copies' seconds, each turn timed to its
-    /// slowest copy: the most a split into N equal fixed parts could reach.
+    /// slowest copy: what a split into N equal fixed parts could reach.
     pub speedup: f64,
     /// The same with each turn's work shared by the copies' own paces (one over the sum of
-    /// 1/tᵢ): the most any split could reach, its parts moving to the faster cores.
+    /// 1/tᵢ): what a split whose parts move to the faster cores could reach.
     pub balanced: f64,
     /// The split run's speed-up as a share of `balanced` (0–1).
     pub share: f64,
