@@ -100,27 +100,36 @@ impl Baton {
 struct Group<'b> {
     baton: &'b Baton,
     side: usize,
-    /// Copies still training, copies at the meeting point, meetings held, and whether the
-    /// group has held the turn yet.
-    state: Mutex<(usize, usize, u64, bool)>,
+    state: Mutex<Meeting>,
     changed: Condvar,
+}
+
+/// Where the copies of a [`Group`] are.
+struct Meeting {
+    /// Copies still training.
+    training: usize,
+    /// Copies at the meeting point.
+    waiting: usize,
+    /// Meetings held: the group has held the turn once one has.
+    held: u64,
 }
 
 impl<'b> Group<'b> {
     /// The group of `copies` that takes `side`'s turns.
     fn new(baton: &'b Baton, side: usize, copies: usize) -> Self {
-        Group { baton, side, state: Mutex::new((copies, 0, 0, false)), changed: Condvar::new() }
+        let meeting = Meeting { training: copies, waiting: 0, held: 0 };
+        Group { baton, side, state: Mutex::new(meeting), changed: Condvar::new() }
     }
 
     /// Waits at the meeting point until every copy still training is there.
     fn meet(&self) {
         let mut s = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        s.1 += 1;
-        let held = s.2;
-        if s.1 == s.0 {
+        s.waiting += 1;
+        let held = s.held;
+        if s.waiting == s.training {
             self.release(&mut s);
         } else {
-            while s.2 == held {
+            while s.held == held {
                 s = self.changed.wait(s).unwrap_or_else(|e| e.into_inner());
             }
         }
@@ -130,22 +139,21 @@ impl<'b> Group<'b> {
     /// last, the group is done.
     fn leave(&self) {
         let mut s = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        s.0 -= 1;
-        if s.0 == 0 {
+        s.training -= 1;
+        if s.training == 0 {
             self.baton.hand_over(self.side, true);
-        } else if s.1 == s.0 {
+        } else if s.waiting == s.training {
             self.release(&mut s);
         }
     }
 
-    fn release(&self, s: &mut (usize, usize, u64, bool)) {
-        if s.3 {
+    fn release(&self, s: &mut Meeting) {
+        if s.held > 0 {
             self.baton.hand_over(self.side, false);
         }
         self.baton.wait_for(self.side);
-        s.3 = true;
-        s.1 = 0;
-        s.2 += 1;
+        s.waiting = 0;
+        s.held += 1;
         self.changed.notify_all();
     }
 }
@@ -197,6 +205,11 @@ struct Side {
 }
 
 impl Side {
+    /// The run's summary, or its error as the workload's at `threads`.
+    fn summary(&self, workload: &str, threads: usize) -> Result<&TrainSummary, TrainError> {
+        self.run.as_ref().map_err(|e| TrainError::Config(format!("{workload} at {threads} threads: {e}")))
+    }
+
     /// Whether `other` did the same work to the same end.
     fn same_as(&self, other: &Side) -> bool {
         self.turns.len() == other.turns.len()
@@ -261,10 +274,7 @@ pub fn run(
     let after = peak::measure();
     let peak_gflops = before.gflops.max(after.gflops);
     let measure = |s: &Side, threads: usize| -> Result<Measurement, TrainError> {
-        let summary = match &s.run {
-            Ok(summary) => summary,
-            Err(e) => return Err(TrainError::Config(format!("{} at {threads} threads: {e}", workload.name))),
-        };
+        let summary = s.summary(workload.name, threads)?;
         let u = summary.update_time;
         Ok(Measurement {
             name: workload.name,
@@ -284,7 +294,7 @@ pub fn run(
     };
     let (one_m, many_m) = (measure(&one, 1)?, measure(&many, threads)?);
     for copy in &copies {
-        measure(copy, 1)?;
+        copy.summary(workload.name, 1)?;
     }
     let turns = one.turns.len().min(many.turns.len());
     let fifths = by_fifth_of_work(&one.turns[..turns], &many.turns[..turns]);
